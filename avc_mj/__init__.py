@@ -1,7 +1,7 @@
 """avc-mj: flexible wings with tilted piezoelectric patches, modelled twice.
 
-The modal model (:mod:`avc_mj.modal`) and the MuJoCo model (:mod:`avc_mj.mjcf_build`,
-:mod:`avc_mj.sim`) are built from the same wing file (:mod:`avc_mj.config`) so that each
+The modal model (:mod:`avc_mj.modal.model`) and the MuJoCo model (:mod:`avc_mj.mj.build`,
+:mod:`avc_mj.mj.sim`) are built from the same wing file (:mod:`avc_mj.config.wing`) so that each
 checks the other.
 """
 

@@ -15,11 +15,11 @@ from pathlib import Path
 
 import mujoco
 
-from avc_mj.aero_mujoco import AeroCallback, installed
-from avc_mj.config import load_wing
-from avc_mj.gusts import OneMinusCosine
-from avc_mj.integrator import choose_timestep
-from avc_mj.mjcf_build import build_wing
+from avc_mj.config.wing import load_wing
+from avc_mj.mj.aero_callback import AeroCallback, installed
+from avc_mj.mj.build import build_wing
+from avc_mj.mj.integrator import choose_timestep
+from avc_mj.physics.gusts import OneMinusCosine
 
 WING = Path(__file__).resolve().parent.parent / "scenarios" / "wings" / "thesis_uav_wing.toml"
 

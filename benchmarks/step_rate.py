@@ -1,6 +1,6 @@
 """Steps per second of the bare MuJoCo wing (no callback): segments × integrator.
 
-Each case runs at its own stable step from :func:`avc_mj.integrator.choose_timestep` and is
+Each case runs at its own stable step from :func:`avc_mj.mj.integrator.choose_timestep` and is
 timed with ``time.perf_counter`` over at least ``--seconds`` of stepping (default 2 s).
 
     python benchmarks/step_rate.py [--wing scenarios/wings/thesis_uav_wing.toml] [--seconds 2]
@@ -15,9 +15,9 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from avc_mj.config import load_wing
-from avc_mj.integrator import MJ_INTEGRATORS, choose_timestep
-from avc_mj.mjcf_build import build_wing
+from avc_mj.config.wing import load_wing
+from avc_mj.mj.build import build_wing
+from avc_mj.mj.integrator import MJ_INTEGRATORS, choose_timestep
 
 REPO = Path(__file__).resolve().parent.parent
 SEGMENTS = (16, 32)

@@ -5,7 +5,7 @@ period (zero-order hold) and returns clipped patch voltages (V); see
 :class:`controllers.base.Controller`.
 """
 
-from controllers.base import (
+from .base import (
     ClipReport,
     Controller,
     ControllerDesignError,
@@ -16,10 +16,10 @@ from controllers.base import (
     clip_to_limits,
     parse_modal_plant,
 )
-from controllers.estimators import KalmanEstimator, ModalFilter
-from controllers.lqr import LQR, KalmanNoise, LQRWeights, lqr_weighting
-from controllers.piezo_damping import PiezoDamping, max_psi_for_limits
-from controllers.ppf import PPF
+from .estimators import KalmanEstimator, ModalFilter
+from .lqr import LQR, KalmanNoise, LQRWeights, lqr_weighting
+from .piezo_damping import PiezoDamping, max_psi_for_limits
+from .ppf import PPF
 
 __all__ = [
     "LQR",

@@ -6,7 +6,7 @@ voltage commands (V), already clipped to the per-patch limits ``v_max_v``.
 
 This package depends on numpy, scipy and python-control only (never on ``avc_mj`` or
 ``mujoco``), so it defines its own exceptions. Both subclass :class:`ValueError` and carry
-``file``, ``field``, ``value`` and ``allowed`` like ``avc_mj.errors.ConfigError`` does.
+``file``, ``field``, ``value`` and ``allowed`` like ``avc_mj.core.errors.ConfigError`` does.
 
 Plant convention (see :func:`parse_modal_plant`): a continuous-time ``StateSpace`` with
 states ``q[0]..q[n-1], qdot[0]..qdot[n-1]`` in that order, inputs ``V[0]..V[np-1]`` plus

@@ -12,7 +12,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from controllers.base import ControllerDesignError, SampledController
+from .base import ControllerDesignError, SampledController
 
 
 class Sum(SampledController):

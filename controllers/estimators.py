@@ -14,7 +14,7 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
-from controllers.base import (
+from .base import (
     ControllerDesignError,
     MeasurementError,
     as_period,

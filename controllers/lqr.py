@@ -29,7 +29,7 @@ import control
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from controllers.base import (
+from .base import (
     ControllerDesignError,
     SampledController,
     as_period,
@@ -38,7 +38,7 @@ from controllers.base import (
     parse_modal_plant,
     zoh,
 )
-from controllers.estimators import KalmanEstimator
+from .estimators import KalmanEstimator
 
 StateSource = Literal["full_state", "modal_filter", "kalman"]
 

@@ -32,7 +32,7 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
-from controllers.base import (
+from .base import (
     ControllerDesignError,
     SampledController,
     as_voltage_limits,

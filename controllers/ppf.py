@@ -37,7 +37,7 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
-from controllers.base import (
+from .base import (
     ControllerDesignError,
     SampledController,
     as_period,

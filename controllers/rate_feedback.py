@@ -16,7 +16,7 @@ from collections.abc import Mapping
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from controllers.base import ControllerDesignError, MeasurementError, SampledController
+from .base import ControllerDesignError, MeasurementError, SampledController
 
 
 class RateFeedback(SampledController):

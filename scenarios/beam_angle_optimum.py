@@ -21,9 +21,9 @@ import math
 from dataclasses import replace
 from pathlib import Path
 
-from avc_mj.outputs import atomic_write_json
-from avc_mj.run import run_scenario
-from avc_mj.scenario import Variant, load_scenario
+from avc_mj.core.files import atomic_write_json
+from avc_mj.runs.scenario import Variant, load_scenario
+from avc_mj.runs.scenario_run import run_scenario
 
 HERE = Path(__file__).resolve().parent
 

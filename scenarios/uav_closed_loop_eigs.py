@@ -14,10 +14,10 @@ from pathlib import Path
 
 import numpy as np
 
-from avc_mj.control_setup import linear_eigenvalues, make_controller
-from avc_mj.modal import ModalModel
-from avc_mj.modal_aero import aeroelastic_state_space
-from avc_mj.scenario import load_scenario
+from avc_mj.modal.aero import aeroelastic_state_space
+from avc_mj.modal.model import ModalModel
+from avc_mj.runs.control_setup import linear_eigenvalues, make_controller
+from avc_mj.runs.scenario import load_scenario
 
 HERE = Path(__file__).resolve().parent
 

@@ -1,4 +1,4 @@
-"""Quasi-steady strip theory (avc_mj.aero) against hand formulas and its own linearisation."""
+"""Quasi-steady strip theory (avc_mj.physics.aero) against hand formulas and its own linearisation."""
 
 from __future__ import annotations
 
@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from avc_mj.aero import (
-    AeroParams,
-    AileronParams,
+from avc_mj.config.aero import AeroParams, AileronParams
+from avc_mj.core.errors import ArgumentError, ConfigError
+from avc_mj.physics.aero import (
     StripLoadEvaluator,
     StripLoads,
     aileron_derivatives,
@@ -17,7 +17,6 @@ from avc_mj.aero import (
     strip_loads_linear,
     strip_loads_steady,
 )
-from avc_mj.errors import ConfigError
 
 # A test flight condition (not physics of the project; any finite values would do).
 RHO = 1.2
@@ -176,7 +175,7 @@ def test_aileron_adds_a_tau_delta_on_covered_strips() -> None:
     dl, dm = aileron_derivatives(p, CHORD, EA, mask)
     np.testing.assert_allclose(dl, Q * CHORD * SLOPE * 0.5 * mask, rtol=1e-12)
     np.testing.assert_allclose(dm, dl * (EA - 0.25) * CHORD, rtol=1e-12)
-    with pytest.raises(ConfigError, match="aileron_mask"):
+    with pytest.raises(ArgumentError, match="aileron_mask"):
         strip_loads_steady(p, CHORD, EA)
 
 
@@ -199,9 +198,9 @@ def test_bad_params_raise_config_error(field: str, value: float) -> None:
 
 
 def test_bad_geometry_raises_config_error() -> None:
-    with pytest.raises(ConfigError, match="chord_m"):
+    with pytest.raises(ArgumentError, match="chord_m"):
         strip_loads(params(), -CHORD, EA, 0.0, 0.0, 0.0, 0.0)
-    with pytest.raises(ConfigError, match="elastic_axis_chord"):
+    with pytest.raises(ArgumentError, match="elastic_axis_chord"):
         strip_loads(params(), CHORD, EA + 1.0, 0.0, 0.0, 0.0, 0.0)
-    with pytest.raises(ConfigError, match="chord_m"):
+    with pytest.raises(ArgumentError, match="chord_m"):
         strip_loads(params(), CHORD, EA, np.zeros(3), 0.0, 0.0, 0.0)

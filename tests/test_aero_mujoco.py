@@ -7,14 +7,14 @@ import mujoco
 import numpy as np
 import pytest
 
-from avc_mj.aero_mujoco import AeroCallback, installed
-from avc_mj.config import load_wing
-from avc_mj.errors import AvcMjError
-from avc_mj.linearize import hinge_matrix
-from avc_mj.mjcf_build import build_wing
-from avc_mj.modal import ModalModel
-from avc_mj.modal_aero import modal_aero, trim_deflection
-from avc_mj.trim import aero_generalized_forces, static_equilibrium
+from avc_mj.bridge.projection import hinge_matrix
+from avc_mj.config.wing import load_wing
+from avc_mj.core.errors import AvcMjError
+from avc_mj.mj.aero_callback import AeroCallback, installed
+from avc_mj.mj.build import build_wing
+from avc_mj.mj.trim import aero_generalized_forces, static_equilibrium
+from avc_mj.modal.aero import modal_aero, trim_deflection
+from avc_mj.modal.model import ModalModel
 
 
 @pytest.fixture(scope="module")
@@ -105,7 +105,7 @@ def test_only_one_callback_at_a_time_and_restored(uav):
     other = build_wing(wing, 8)
     assert mujoco.get_mjcb_passive() is None
     with installed(a):
-        with pytest.raises(AvcMjError, match="process-global"):
+        with pytest.raises(AvcMjError, match="one callback per model"):
             with installed(b):
                 pass
         # a model that is not the callback's own is left alone

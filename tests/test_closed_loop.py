@@ -2,17 +2,18 @@
 
 import numpy as np
 import pytest
+from avc_mj.controllers import LQR, KalmanNoise, LQRWeights, PiezoDamping
 
-from avc_mj.config import load_wing
-from avc_mj.control_setup import linear_eigenvalues
-from avc_mj.gusts import TipForceHistory
-from avc_mj.integrator import stiffness_and_mass
-from avc_mj.linearize import hinge_matrix
-from avc_mj.mjcf_build import build_wing
-from avc_mj.modal import ModalModel
-from avc_mj.modal_sim import simulate_state_space
-from avc_mj.sim import SimOptions, simulate
-from controllers import LQR, KalmanNoise, LQRWeights, PiezoDamping
+from avc_mj.bridge.modal_filter import ModalMeasurement
+from avc_mj.bridge.projection import hinge_matrix
+from avc_mj.config.wing import load_wing
+from avc_mj.mj.build import build_wing
+from avc_mj.mj.integrator import stiffness_and_mass
+from avc_mj.mj.sim import SimOptions, simulate
+from avc_mj.modal.model import ModalModel
+from avc_mj.modal.sim import simulate_state_space
+from avc_mj.physics.gusts import TipForceHistory
+from avc_mj.runs.control_setup import linear_eigenvalues
 
 
 def _nrmse(a, ref):
@@ -57,7 +58,7 @@ def test_same_controller_same_response_within_5_percent(setup, law):
         wm,
         SimOptions(T, sample_period_s=period),
         controller=ctrl,
-        modal_for_filter=design,
+        measurement=ModalMeasurement(wm, design),
         tip_load=load,
     )
     ctrl.reset()

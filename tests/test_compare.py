@@ -17,8 +17,7 @@ import numpy as np
 import pytest
 from conftest import WINGS, uniform_wing_dict
 
-from avc_mj import cli
-from avc_mj.compare import (
+from avc_mj.analysis.compare import (
     CompareOptions,
     Tolerances,
     compare,
@@ -31,12 +30,13 @@ from avc_mj.compare import (
     response_load,
     select_modes,
 )
-from avc_mj.config import load_wing, wing_from_dict
-from avc_mj.errors import ConfigError
-from avc_mj.integrator import stability_limit_s
-from avc_mj.linearize import hinge_matrix
-from avc_mj.mjcf_build import build_wing
-from avc_mj.modal import ModalModel
+from avc_mj.bridge.projection import hinge_matrix
+from avc_mj.cli import main as cli
+from avc_mj.config.wing import load_wing, wing_from_dict
+from avc_mj.core.errors import ArgumentError
+from avc_mj.mj.build import build_wing
+from avc_mj.mj.integrator import stability_limit_s
+from avc_mj.modal.model import ModalModel
 
 DATA = Path(__file__).resolve().parent / "data"
 WING_FILES = {
@@ -230,7 +230,7 @@ def test_nrmse_of_a_scaled_sine():
     """y = (1 + δ) sin over whole periods: RMS error δ/√2, range 2 → δ/(2√2)."""
     t = np.linspace(0.0, 4 * np.pi, 40001)
     assert nrmse(1.03 * np.sin(t), np.sin(t)) == pytest.approx(0.03 / (2 * math.sqrt(2)), rel=1e-4)
-    with pytest.raises(ConfigError):
+    with pytest.raises(ArgumentError):
         nrmse(t, np.zeros_like(t))
 
 
@@ -249,7 +249,7 @@ def test_response_load_releases_between_steps():
     assert th == pytest.approx(1e-3, rel=1e-12)
 
 
-def test_bad_options_raise_config_error():
+def test_bad_options_raise_argument_error():
     for bad in (
         {"segments": 1},
         {"fine_torsion_modes": 3},
@@ -257,9 +257,9 @@ def test_bad_options_raise_config_error():
         {"items": ("x",)},
         {"twist_rad": float("nan")},
     ):
-        with pytest.raises(ConfigError):
+        with pytest.raises(ArgumentError):
             CompareOptions(**bad)
-    with pytest.raises(ConfigError, match="stability limit"):
+    with pytest.raises(ArgumentError, match="stability limit"):
         compare(load_wing(WING_FILES["thesis_uav_wing"]), CompareOptions(segments=16, dt_s=1.0))
 
 

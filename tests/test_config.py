@@ -10,8 +10,8 @@ from conftest import WINGS, uniform_wing_dict
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from avc_mj.config import load_wing, rectangle_torsion_constant, wing_from_dict
-from avc_mj.errors import ConfigError
+from avc_mj.config.wing import load_wing, rectangle_torsion_constant, wing_from_dict
+from avc_mj.core.errors import ConfigError
 
 SHIPPED = sorted(WINGS.glob("*.toml"))
 
@@ -73,7 +73,7 @@ def test_random_corruptions_give_project_errors(file_index, which, action, value
         assert exc.field
         return
     # accepted: then it must be a physically valid wing
-    from avc_mj.modal import ModalModel
+    from avc_mj.modal.model import ModalModel
 
     m = ModalModel(wing)
     assert np.all(np.isfinite(m.M)) and np.all(np.linalg.eigvalsh(m.M) > 0)

@@ -1,4 +1,4 @@
-"""Gust fields (avc_mj.gusts) against closed forms, the regulation and spectral statistics."""
+"""Gust fields (avc_mj.physics.gusts) against closed forms, the regulation and spectral statistics."""
 
 from __future__ import annotations
 
@@ -10,8 +10,8 @@ import scipy.signal
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from avc_mj.errors import ConfigError
-from avc_mj.gusts import (
+from avc_mj.core.errors import ArgumentError, ConfigError
+from avc_mj.physics.gusts import (
     DrydenVertical,
     OneMinusCosine,
     Sinusoid,
@@ -116,7 +116,7 @@ def test_spanwise_distributions() -> None:
     np.testing.assert_allclose(g.velocity_along_span_m_s(1.0, 0.0, eta), 2.0 * eta)
     with pytest.raises(ConfigError):
         SpanwiseDistribution("parabolic")
-    with pytest.raises(ConfigError):
+    with pytest.raises(ArgumentError):
         SpanwiseDistribution().factor([1.2])
 
 

@@ -8,9 +8,11 @@ import pytest
 import scipy.linalg
 from conftest import WINGS, uniform_wing_dict
 
-from avc_mj.config import load_wing, wing_from_dict
-from avc_mj.errors import ConfigError
-from avc_mj.integrator import (
+from avc_mj.bridge.projection import hinge_matrix, mac, project_on_modal
+from avc_mj.config.wing import load_wing, wing_from_dict
+from avc_mj.core.errors import ArgumentError, ConfigError
+from avc_mj.mj.build import build_wing
+from avc_mj.mj.integrator import (
     choose_timestep,
     discrete_map,
     mode_damping,
@@ -19,9 +21,8 @@ from avc_mj.integrator import (
     stability_limit_s,
     stiffness_and_mass,
 )
-from avc_mj.linearize import hinge_matrix, joint_modes, linearize, mac, project_on_modal
-from avc_mj.mjcf_build import build_wing
-from avc_mj.modal import ModalModel
+from avc_mj.mj.linearize import joint_modes, linearize
+from avc_mj.modal.model import ModalModel
 
 
 @pytest.fixture(scope="module")
@@ -235,13 +236,13 @@ def test_measured_integrator_damping():
 
 def test_bad_arguments(uav16):
     wing, wm = uav16
-    with pytest.raises(ConfigError, match="method"):
+    with pytest.raises(ArgumentError, match="method"):
         linearize(wm, method="tustin")
-    with pytest.raises(ConfigError, match="eps"):
+    with pytest.raises(ArgumentError, match="eps"):
         linearize(wm, eps=0.0)
-    with pytest.raises(ConfigError, match="qpos"):
+    with pytest.raises(ArgumentError, match="qpos"):
         linearize(wm, qpos=np.zeros(3))
-    with pytest.raises(ConfigError, match="joint_vectors"):
+    with pytest.raises(ArgumentError, match="joint_vectors"):
         project_on_modal(wm, ModalModel(wing), np.zeros(5))
     dt0 = wm.model.opt.timestep
     linearize(wm, dt_s=1e-6)

@@ -11,14 +11,14 @@ import math
 import numpy as np
 import pytest
 
-from avc_mj.errors import ConfigError
-from avc_mj.metrics import (
+from avc_mj.analysis.metrics import (
     dominant_mode,
     identify_dominant_ls,
     identify_modes_era,
     response_metrics,
     voltage_metrics,
 )
+from avc_mj.core.errors import ArgumentError
 
 DT_S = 0.01  # 19 samples per period of the 33 rad/s mode, Nyquist 314 rad/s
 T_END_S = 20.0  # 9.5 periods of the 3 rad/s mode (it decays to exp(-0.6) = 55 %)
@@ -190,7 +190,7 @@ def test_dominant_mode_falls_back_to_ls_for_a_weak_mode(t_s, two_modes):
     assert math.isnan(d["omega_rel_diff"])
     assert d["omega_rad_s"] == pytest.approx(weak[0], rel=0.01)
     # with n_modes = 1 the remainder is dominated by the 33 rad/s mode: refused
-    with pytest.raises(ConfigError, match="band_rad_s"):
+    with pytest.raises(ArgumentError, match="band_rad_s"):
         dominant_mode(t_s, y, band_rad_s=(60.0, 100.0), n_modes=1)
 
 
@@ -274,20 +274,20 @@ def test_voltage_rms_of_sine():
 # ---- bad input -------------------------------------------------------------------------
 
 
-def test_bad_inputs_raise_config_error(t_s, two_modes):
-    with pytest.raises(ConfigError, match="settle_fraction"):
+def test_bad_inputs_raise_argument_error(t_s, two_modes):
+    with pytest.raises(ArgumentError, match="settle_fraction"):
         response_metrics(t_s, two_modes, settle_fraction=1.5)
-    with pytest.raises(ConfigError, match="'y'"):
+    with pytest.raises(ArgumentError, match="'y'"):
         response_metrics(t_s, two_modes[:-1])
-    with pytest.raises(ConfigError, match="v_max_v"):
+    with pytest.raises(ArgumentError, match="v_max_v"):
         voltage_metrics(t_s, two_modes, 0.0)
-    with pytest.raises(ConfigError, match="n_modes"):
+    with pytest.raises(ArgumentError, match="n_modes"):
         identify_modes_era(t_s, two_modes, 0)
     bad_t = t_s.copy()
     bad_t[10:] += 0.5 * DT_S  # one step 50 % long: not nearly uniform
-    with pytest.raises(ConfigError, match="t_s"):
+    with pytest.raises(ArgumentError, match="t_s"):
         identify_modes_era(bad_t, two_modes, 2)
-    with pytest.raises(ConfigError, match="t_start_s"):
+    with pytest.raises(ArgumentError, match="t_start_s"):
         identify_modes_era(t_s, two_modes, 2, t_start_s=T_END_S - 3 * DT_S)
-    with pytest.raises(ConfigError, match="band_rad_s"):
+    with pytest.raises(ArgumentError, match="band_rad_s"):
         dominant_mode(t_s, two_modes, band_rad_s=(10.0, 1.0))

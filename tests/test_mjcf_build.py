@@ -10,12 +10,12 @@ import pytest
 import scipy.linalg
 from conftest import WINGS, uniform_wing_dict
 
-from avc_mj.config import load_wing, wing_from_dict
-from avc_mj.errors import ConfigError
-from avc_mj.mjcf_build import SHIPPED_MJCF, build_wing, without_patches
-from avc_mj.modal import ModalModel
-from avc_mj.piezo import patch_actions
-from avc_mj.shapes import uniform_bending_omega, uniform_torsion_omega
+from avc_mj.config.wing import load_wing, wing_from_dict
+from avc_mj.core.errors import ArgumentError, ConfigError
+from avc_mj.mj.build import SHIPPED_MJCF, build_wing, without_patches
+from avc_mj.modal.model import ModalModel
+from avc_mj.physics.piezo import patch_actions
+from avc_mj.physics.shapes import uniform_bending_omega, uniform_torsion_omega
 
 
 def _uniform(**changes):
@@ -206,12 +206,12 @@ def test_lag_hinges_only_with_ei_lag_and_their_frequency():
     assert omega == pytest.approx(exact, rel=2e-3)
 
 
-def test_bad_arguments_raise_config_error():
+def test_bad_arguments_raise_argument_error():
     wing = _uniform()
     for bad in (1, 0, 2.5, True):
-        with pytest.raises(ConfigError, match="segments"):
+        with pytest.raises(ArgumentError, match="segments"):
             build_wing(wing, bad)
-    with pytest.raises(ConfigError, match="gravity"):
+    with pytest.raises(ArgumentError, match="gravity"):
         build_wing(wing, 4, gravity_m_s2=float("nan"))
     d = uniform_wing_dict()
     d["structure"]["sections"] = [{"start_m": 0.0, "end_m": 2.0, "ei_lag_nm2": 1e6}]
@@ -240,7 +240,7 @@ def test_checked_in_mjcf_is_up_to_date(wing_path):
     text = build_wing(load_wing(wing_path)).to_xml()
     on_disk = SHIPPED_MJCF[wing_path].read_text(encoding="utf-8")
     assert text == on_disk, (
-        f"{SHIPPED_MJCF[wing_path].name} is out of date: run `python -m avc_mj.mjcf_build`"
+        f"{SHIPPED_MJCF[wing_path].name} is out of date: run `python -m avc_mj.mj.build`"
     )
 
 

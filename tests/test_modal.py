@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from conftest import uniform_wing_dict
 
-from avc_mj.config import load_wing, wing_from_dict
-from avc_mj.modal import ModalModel
-from avc_mj.shapes import uniform_bending_omega, uniform_torsion_omega
+from avc_mj.config.wing import load_wing, wing_from_dict
+from avc_mj.modal.model import ModalModel
+from avc_mj.physics.shapes import uniform_bending_omega, uniform_torsion_omega
 
 # Thesis Appendix A.3: generalized force per volt of patches 1..12 on bending 1, 2 and
 # torsion 1, 2 (the only quantitative UAV result that survived the conversion).

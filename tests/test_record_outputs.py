@@ -11,10 +11,10 @@ import numpy as np
 import pytest
 from matplotlib.colors import to_rgb
 
-from avc_mj import outputs
-from avc_mj.errors import ConfigError
-from avc_mj.plots import STANDARD_PLOTS, plot_standard_set, plot_time_series
-from avc_mj.record import Geometry, Record
+from avc_mj.core import files as outputs
+from avc_mj.core.errors import ArgumentError
+from avc_mj.core.record import Geometry, Record
+from avc_mj.results.plots import STANDARD_PLOTS, plot_standard_set, plot_time_series
 
 N_PATCH = 3
 N_SEG = 4
@@ -109,16 +109,16 @@ def test_record_frames_and_missing_signal_is_nan() -> None:
 )
 def test_record_bad_input_names_the_field(call, field: str) -> None:
     rec = _record("bad", 10, 1)
-    with pytest.raises(ConfigError) as err:
+    with pytest.raises(ArgumentError) as err:
         call(rec)
     assert err.value.field == field
 
 
 def test_record_bad_construction() -> None:
-    with pytest.raises(ConfigError) as err:
+    with pytest.raises(ArgumentError) as err:
         Record("a/b", 1, {"x": 1})
     assert err.value.field == "name"
-    with pytest.raises(ConfigError) as err:
+    with pytest.raises(ArgumentError) as err:
         Geometry(np.ones((2, 3)), [[0, 2]])
     assert err.value.field == "geometry.patch_segments[0]"
 
@@ -179,7 +179,7 @@ def test_json_converts_numpy_and_writes_nan_as_null(tmp_path) -> None:
         "peaks": [1.0, None, None],
         "nested": [{"nan": None}, str(tmp_path / "a.png")],
     }
-    with pytest.raises(ConfigError) as err:
+    with pytest.raises(ArgumentError) as err:
         outputs.atomic_write_json(tmp_path / "bad.json", {"f": object()})
     assert err.value.field == "obj['f']"
     assert not (tmp_path / "bad.json").exists()
@@ -249,6 +249,6 @@ def test_many_patch_signal_collapses_to_max_abs(tmp_path) -> None:
     img = mpimg.imread(p)
     assert _count_colour(img, "C0") > 100  # the single max |V| line
     assert _count_colour(img, "C1") == 0  # no second line
-    with pytest.raises(ConfigError):
+    with pytest.raises(ArgumentError):
         plot_time_series(tmp_path / "w.png", [rec], "tip_w_m", "m", "w")
     assert not (tmp_path / "w.png").exists()

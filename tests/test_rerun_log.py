@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 import rerun as rr
 
-from avc_mj import rerun_log as rl
-from avc_mj.errors import ConfigError
-from avc_mj.record import Geometry, Record
+from avc_mj.core.errors import ArgumentError
+from avc_mj.core.record import Geometry, Record
+from avc_mj.results import rerun_log as rl
 
 N_STEPS, N_SEG, N_FRAMES, DT_S = 2000, 8, 50, 1e-3
 HALF_SIZE_M = np.array([0.05, 0.0625, 0.004])  # chord/2, segment length/2, thickness/2
@@ -253,8 +253,8 @@ def test_failed_write_leaves_nothing(tmp_path, monkeypatch) -> None:
 
 def test_bad_input() -> None:
     recs = [_synthetic("a", 1.0, 10), _synthetic("a", 2.0, 10)]
-    with pytest.raises(ConfigError) as err:
+    with pytest.raises(ArgumentError) as err:
         rl.write_recording("unused.rrd", recs, "")
     assert err.value.field == "records"
-    with pytest.raises(ConfigError):
+    with pytest.raises(ArgumentError):
         rl.view("/nonexistent/file.rrd")

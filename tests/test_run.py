@@ -7,11 +7,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from avc_mj.errors import ConfigError
-from avc_mj.outputs import load_records_npz
-from avc_mj.rerun_log import has_blueprint, read_scalar_series, series_entity
-from avc_mj.run import run_scenario
-from avc_mj.scenario import load_scenario
+from avc_mj.core.errors import ConfigError
+from avc_mj.core.files import load_records_npz
+from avc_mj.results.rerun_log import has_blueprint, read_scalar_series, series_entity
+from avc_mj.runs.scenario import load_scenario
+from avc_mj.runs.scenario_run import run_scenario
 
 DATA = Path(__file__).parent / "data"
 SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
@@ -125,7 +125,7 @@ def test_no_server_no_viewer_started(tmp_path, monkeypatch):
 def test_ctrl_c_keeps_what_was_recorded(tmp_path, monkeypatch):
     """A KeyboardInterrupt mid-run (here raised by the controller at t = 0.5 s) ends the run
     with status 'interrupted'; the files are still written whole and say how it ended."""
-    import avc_mj.run as run_mod
+    import avc_mj.runs.scenario_run as run_mod
 
     class Interrupting:
         period_s = 0.005

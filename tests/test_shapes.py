@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from avc_mj.shapes import bending_shape, cantilever_root, cantilever_roots, torsion_shape
+from avc_mj.physics.shapes import bending_shape, cantilever_root, cantilever_roots, torsion_shape
 
 # Published roots of cos(x)cosh(x) = -1 (e.g. Blevins, Formulas for Natural Frequency and
 # Mode Shape, Table 8-1, to 14 digits).

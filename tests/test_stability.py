@@ -11,10 +11,10 @@ import numpy as np
 import pytest
 from conftest import WINGS
 
-from avc_mj import stability as st
-from avc_mj.config import load_wing, wing_from_dict
-from avc_mj.errors import ConfigError
-from avc_mj.tomlcheck import load_toml
+from avc_mj.analysis import stability as st
+from avc_mj.config.tomlcheck import load_toml
+from avc_mj.config.wing import load_wing, wing_from_dict
+from avc_mj.core.errors import ArgumentError, ConfigError
 
 UAV = WINGS / "thesis_uav_wing.toml"
 GOLAND = WINGS / "goland_wing.toml"
@@ -174,18 +174,18 @@ def test_default_sweep() -> None:
 
 
 @pytest.mark.parametrize(
-    "call",
+    ("call", "error"),
     [
-        lambda: st.parse_speeds("10:5:1"),
-        lambda: st.parse_speeds("1:2"),
-        lambda: st.parse_speeds("0:1:5"),
-        lambda: st.check_speeds([3.0, 2.0]),
-        lambda: st.make_system(load_wing(GOLAND), "finite_elements"),
-        lambda: st.ModalSystem(load_wing(GOLAND), n_bending=0),
-        lambda: st.modal_eigs(load_wing(WINGS / "thesis_beam.toml"), 10.0),  # no [aero]
-        lambda: st.flutter_speed(load_wing(GOLAND), [70.0, 80.0]),  # unstable from the start
+        (lambda: st.parse_speeds("10:5:1"), ArgumentError),
+        (lambda: st.parse_speeds("1:2"), ArgumentError),
+        (lambda: st.parse_speeds("0:1:5"), ArgumentError),
+        (lambda: st.check_speeds([3.0, 2.0]), ArgumentError),
+        (lambda: st.make_system(load_wing(GOLAND), "finite_elements"), ArgumentError),
+        (lambda: st.ModalSystem(load_wing(GOLAND), n_bending=0), ArgumentError),
+        (lambda: st.modal_eigs(load_wing(WINGS / "thesis_beam.toml"), 10.0), ConfigError),
+        (lambda: st.flutter_speed(load_wing(GOLAND), [70.0, 80.0]), ArgumentError),
     ],
 )
-def test_bad_input_raises_config_error(call) -> None:
-    with pytest.raises(ConfigError):
+def test_bad_input_raises_a_project_error(call, error) -> None:
+    with pytest.raises(error):
         call()

@@ -1,0 +1,198 @@
+"""The ``[aero]`` table of a wing file → :class:`AeroParams` (flight condition and section
+aerodynamics), used by :mod:`avc_mj.physics.aero` in both models."""
+
+from __future__ import annotations
+
+import math
+import numbers
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from avc_mj.config.tomlcheck import Table
+from avc_mj.core.errors import ArgumentError, ConfigError
+
+_AERO_FILE = "<aero>"
+FloatArray = NDArray[np.float64]
+
+
+def _check_finite(file: str, field: str, value: float) -> None:
+    if not isinstance(value, numbers.Real) or isinstance(value, bool) or not math.isfinite(value):
+        raise ConfigError(file, field, value, "a finite real number")
+
+
+def _check_fraction(file: str, field: str, value: float) -> None:
+    _check_finite(file, field, value)
+    if not 0.0 <= value <= 1.0:
+        raise ConfigError(file, field, value, "a fraction of the chord in [0, 1]")
+
+
+@dataclass(frozen=True)
+class AileronParams:
+    """A trailing-edge control surface: the ``a tau delta`` term of Eq. 3.13.
+
+    Parameters
+    ----------
+    start_m, end_m : float
+        Spanwise extent of the surface (root at 0), ``0 <= start_m < end_m``.
+    effectiveness : float
+        Control effectiveness ``tau = d(alpha)/d(delta)`` in [0, 1].
+    deflection_rad : float
+        Deflection ``delta``, positive trailing-edge down (increases lift). Default 0.
+    """
+
+    start_m: float
+    end_m: float
+    effectiveness: float
+    deflection_rad: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("start_m", "end_m", "effectiveness", "deflection_rad"):
+            _check_finite(_AERO_FILE, f"aileron.{name}", getattr(self, name))
+        if self.start_m < 0.0:
+            raise ConfigError(_AERO_FILE, "aileron.start_m", self.start_m, ">= 0")
+        if self.end_m <= self.start_m:
+            raise ConfigError(_AERO_FILE, "aileron.end_m", self.end_m, "> aileron.start_m")
+        if not 0.0 <= self.effectiveness <= 1.0:
+            raise ConfigError(_AERO_FILE, "aileron.effectiveness", self.effectiveness, "[0, 1]")
+
+    def coverage(self, strip_edges_m: ArrayLike) -> FloatArray:
+        """Fraction of each strip covered by the surface.
+
+        Parameters
+        ----------
+        strip_edges_m : array_like, shape (n + 1,)
+            Increasing spanwise strip boundaries.
+
+        Returns
+        -------
+        ndarray, shape (n,)
+            Overlap length / strip length, in [0, 1]; usable as ``aileron_mask``.
+        """
+        edges = np.asarray(strip_edges_m, dtype=float)
+        if edges.ndim != 1 or edges.size < 2 or np.any(np.diff(edges) <= 0.0):
+            raise ArgumentError("strip_edges_m", edges, "a 1-D increasing array of >= 2 edges")
+        lo = np.maximum(edges[:-1], self.start_m)
+        hi = np.minimum(edges[1:], self.end_m)
+        return np.clip(hi - lo, 0.0, None) / np.diff(edges)
+
+
+@dataclass(frozen=True)
+class AeroParams:
+    """Flight condition and section aerodynamics of the quasi-steady strip model.
+
+    Parameters
+    ----------
+    rho_kg_m3 : float
+        Air density, > 0.
+    speed_m_s : float
+        Flight speed ``V``, >= 0.
+    lift_slope_per_rad : float
+        Section lift-curve slope ``a`` (thin-airfoil theory gives 2 pi).
+    aero_center_chord : float
+        Aerodynamic centre, fraction of chord from the LE. Default 0.25 (thin-airfoil).
+    root_incidence_rad : float
+        Rigid angle of attack of the wing. Default 0.
+    zero_lift_angle_rad : float
+        Zero-lift angle ``alpha_0``. Default 0. (Equivalent to ``cl0 = -a alpha_0``; use one.)
+    cl0 : float
+        Section lift coefficient at zero angle. Default 0.
+    cd0 : float
+        Section profile-drag coefficient. Default 0.
+    cm0_ac : float
+        Pitching-moment coefficient about the aerodynamic centre, LE up. Default 0.
+    pitch_rate_point_chord : float
+        Fraction of chord where the plunge + pitch-rate downwash is taken. Default 0.75, the
+        classical quasi-steady three-quarter-chord point (Theodorsen's theory with C(k) = 1).
+    aileron : AileronParams or None
+        Optional control surface. Default None.
+    noncirculatory_rate_terms : bool
+        Add Theodorsen's non-circulatory pitch-rate terms (velocity terms only, no apparent
+        mass): lift pi rho b^2 V theta_dot at mid-chord and the moment about the elastic axis
+        -pi rho b^3 V (1/2 - a) theta_dot (b = c/2, a = EA aft of mid-chord in half-chords).
+        Default True. Without them quasi-steady strip theory has negative torsional
+        aerodynamic damping at every speed once the elastic axis lies aft of the quarter
+        chord (docs/aerodynamics.md).
+    """
+
+    rho_kg_m3: float
+    speed_m_s: float
+    lift_slope_per_rad: float
+    aero_center_chord: float = 0.25
+    root_incidence_rad: float = 0.0
+    zero_lift_angle_rad: float = 0.0
+    cl0: float = 0.0
+    cd0: float = 0.0
+    cm0_ac: float = 0.0
+    pitch_rate_point_chord: float = 0.75
+    aileron: AileronParams | None = None
+    noncirculatory_rate_terms: bool = True
+
+    def __post_init__(self) -> None:
+        for name in (
+            "rho_kg_m3",
+            "speed_m_s",
+            "lift_slope_per_rad",
+            "root_incidence_rad",
+            "zero_lift_angle_rad",
+            "cl0",
+            "cd0",
+            "cm0_ac",
+        ):
+            _check_finite(_AERO_FILE, name, getattr(self, name))
+        for name in ("aero_center_chord", "pitch_rate_point_chord"):
+            _check_fraction(_AERO_FILE, name, getattr(self, name))
+        if self.rho_kg_m3 <= 0.0:
+            raise ConfigError(_AERO_FILE, "rho_kg_m3", self.rho_kg_m3, "> 0")
+        if self.speed_m_s < 0.0:
+            raise ConfigError(_AERO_FILE, "speed_m_s", self.speed_m_s, ">= 0")
+        if self.aileron is not None and not isinstance(self.aileron, AileronParams):
+            raise ConfigError(_AERO_FILE, "aileron", self.aileron, "an AileronParams or None")
+
+    @property
+    def dynamic_pressure_pa(self) -> float:
+        """Dynamic pressure ``q = rho V^2 / 2`` in Pa."""
+        return 0.5 * self.rho_kg_m3 * self.speed_m_s**2
+
+
+def read_aero_table(t: Table, span_m: float) -> AeroParams:
+    """Validate ``[aero]`` (fixed keys: rho_kg_m3, speed_m_s, lift_slope_per_rad,
+    aero_center_chord) and build the strip-theory parameters."""
+    rho = t.get_positive("rho_kg_m3")
+    speed = t.get_float("speed_m_s", min=0.0)
+    slope = t.get_positive("lift_slope_per_rad")
+    ac = t.get_float("aero_center_chord", 0.25, min=0.0, max=1.0)
+    incidence = math.radians(t.get_float("root_incidence_deg", 0.0, min=-90.0, max=90.0))
+    alpha0 = math.radians(t.get_float("zero_lift_angle_deg", 0.0, min=-90.0, max=90.0))
+    cl0 = t.get_float("cl0", 0.0)
+    cd0 = t.get_float("cd0", 0.0, min=0.0)
+    cm0 = t.get_float("cm0_ac", 0.0)
+    rate_point = t.get_float("pitch_rate_point_chord", 0.75, min=0.0, max=1.0)
+    noncirc = t.get_bool("noncirculatory_rate_terms", True)
+    ail_t = t.get_table("aileron")
+    aileron = None
+    if ail_t is not None:
+        start = ail_t.get_float("start_m", min=0.0, max=span_m)
+        end = ail_t.get_float("end_m", min=0.0, max=span_m)
+        if end <= start:
+            raise ail_t.error("end_m", end, f"a station > start_m = {start:g}")
+        eff = ail_t.get_float("effectiveness", min=0.0)
+        defl = math.radians(ail_t.get_float("deflection_deg", 0.0, min=-90.0, max=90.0))
+        ail_t.finish()
+        aileron = AileronParams(start, end, eff, defl)
+    t.finish()
+    return AeroParams(
+        rho_kg_m3=rho,
+        speed_m_s=speed,
+        lift_slope_per_rad=slope,
+        aero_center_chord=ac,
+        root_incidence_rad=incidence,
+        zero_lift_angle_rad=alpha0,
+        cl0=cl0,
+        cd0=cd0,
+        cm0_ac=cm0,
+        pitch_rate_point_chord=rate_point,
+        aileron=aileron,
+        noncirculatory_rate_terms=noncirc,
+    )

@@ -1,0 +1,369 @@
+"""Strip-theory aerodynamics in MuJoCo, from a ``mjcb_passive`` callback.
+
+Each segment body is one strip (its span range in the model, centred on its node). Every
+physics step the callback reads, for each strip, the twist θ (elevation of the body's chord
+axis), the twist rate θ̇ (body angular velocity about its span axis), the plunge rate ẇ (world
+z velocity of the strip's elastic-axis point) and the gust w_g(t)·f(s); evaluates the strip
+loads; and adds their generalized forces to ``qfrc_passive``. The loads are the affine map of
+:mod:`avc_mj.physics.aero` (quasi-steady strip theory is affine in θ, θ̇, ẇ, w_g): its coefficients
+are taken from :func:`avc_mj.physics.aero.strip_loads_linear` and :func:`avc_mj.physics.aero.strip_loads_steady`
+at the strips' chord and elastic axis, so no aerodynamic formula is written here.
+
+Generalized forces: for a hinge chain the Jacobian transpose of a force F at p and a couple τ
+on body b is, on a hinge with world axis a through anchor x that carries b,
+a·(τ + (p − x) × F); summed over the outboard bodies this needs only the reverse cumulative
+sums of F and of τ + p × F. The same sum is done by a numba kernel (default, when numba is
+installed) or by the Python interpreter (same code); both are tested against ``mj_applyFT``.
+
+A wing may hang under a moving body (:func:`avc_mj.mj.build.attach_wing`): the strip
+velocities come from each segment body's own velocity, and the resultant of the strip loads
+is also applied to the chain above the wing root (``mj_applyFT`` on the root's parent), so
+the generalized forces are the full Jacobian transpose. The strip angle and the load
+directions are those of the wind-tunnel frame (flight along world +x, small angles).
+
+MuJoCo callbacks are process-global. :func:`installed` registers a callback per model in
+one dispatcher, so several aeroelastic models can be stepped in one process; each callback
+acts only on its own model.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+from collections.abc import Callable, Iterator
+
+import mujoco
+import numpy as np
+
+from avc_mj.config.aero import AeroParams
+from avc_mj.core.errors import AvcMjError
+from avc_mj.mj.build import WingModel
+from avc_mj.physics.aero import strip_loads_linear, strip_loads_steady
+from avc_mj.physics.gusts import SpanwiseDistribution
+from avc_mj.physics.sections import WingSections
+
+try:  # numba buys a ~10x cheaper callback (benchmarks/aero_callback.py)
+    import numba
+
+    _HAVE_NUMBA = True
+except ImportError:  # pragma: no cover - numba is a declared dependency
+    _HAVE_NUMBA = False
+
+GustFunction = Callable[[float], float]
+
+#: Installed callbacks by the address of their MjModel (see :func:`installed`).
+_REGISTRY: dict[int, AeroCallback] = {}
+
+
+def _strip_kernel(
+    gust_w: float,
+    xpos: np.ndarray,
+    xmat: np.ndarray,
+    cvel: np.ndarray,
+    com: np.ndarray,
+    bodies: np.ndarray,
+    offset: np.ndarray,
+    width: np.ndarray,
+    coef: np.ndarray,
+    factor: np.ndarray,
+    xanchor: np.ndarray,
+    xaxis: np.ndarray,
+    jnt_slot: np.ndarray,
+    jnt_ids: np.ndarray,
+    jnt_dof: np.ndarray,
+    qfrc: np.ndarray,
+    state: np.ndarray,
+    sum_f: np.ndarray,
+    sum_t: np.ndarray,
+) -> None:
+    """Add the strip loads' generalized forces to ``qfrc`` (loops: compiled by numba).
+
+    ``coef`` rows: L0, L_θ, L_θ̇, L_ẇ, L_g, M0, M_θ, M_θ̇, M_ẇ, M_g, D0 (per unit span).
+    ``state`` (n, 6) receives θ, θ̇, ẇ, w_g, lift and moment per unit span of each strip
+    (for logging and tests).
+    """
+    n = bodies.shape[0]
+    fx_acc = 0.0
+    fy_acc = 0.0
+    fz_acc = 0.0
+    tx_acc = 0.0
+    ty_acc = 0.0
+    tz_acc = 0.0
+    for k in range(n - 1, -1, -1):
+        b = bodies[k]
+        # span direction e = −(body y axis); chord axis x = body x axis
+        ex = -xmat[b, 1]
+        ey = -xmat[b, 4]
+        ez = -xmat[b, 7]
+        px = xpos[b, 0] + offset[k] * ex
+        py = xpos[b, 1] + offset[k] * ey
+        pz = xpos[b, 2] + offset[k] * ez
+        wx = cvel[b, 0]
+        wy = cvel[b, 1]
+        wz = cvel[b, 2]
+        rx = px - com[0]
+        ry = py - com[1]
+        vz = cvel[b, 5] + wx * ry - wy * rx
+        theta = math.asin(min(1.0, max(-1.0, xmat[b, 6])))
+        theta_dot = wx * ex + wy * ey + wz * ez
+        wg = gust_w * factor[k]
+        lift = (
+            coef[0, k]
+            + coef[1, k] * theta
+            + coef[2, k] * theta_dot
+            + coef[3, k] * vz
+            + coef[4, k] * wg
+        ) * width[k]
+        moment = (
+            coef[5, k]
+            + coef[6, k] * theta
+            + coef[7, k] * theta_dot
+            + coef[8, k] * vz
+            + coef[9, k] * wg
+        ) * width[k]
+        drag = coef[10, k] * width[k]
+        state[k, 0] = theta
+        state[k, 1] = theta_dot
+        state[k, 2] = vz
+        state[k, 3] = wg
+        state[k, 4] = lift / width[k]
+        state[k, 5] = moment / width[k]
+        # force (−D, 0, L) at p, couple M e; moment about the world origin: τ + p × F
+        fx = -drag
+        fz = lift
+        fx_acc += fx
+        fz_acc += fz
+        tx_acc += moment * ex + (py * fz)
+        ty_acc += moment * ey + (pz * fx - px * fz)
+        tz_acc += moment * ez + (-py * fx)
+        sum_f[k, 0] = fx_acc
+        sum_f[k, 1] = fy_acc
+        sum_f[k, 2] = fz_acc
+        sum_t[k, 0] = tx_acc
+        sum_t[k, 1] = ty_acc
+        sum_t[k, 2] = tz_acc
+    for i in range(jnt_ids.shape[0]):
+        j = jnt_ids[i]
+        k = jnt_slot[i]
+        ax = xaxis[j, 0]
+        ay = xaxis[j, 1]
+        az = xaxis[j, 2]
+        x0 = xanchor[j, 0]
+        x1 = xanchor[j, 1]
+        x2 = xanchor[j, 2]
+        f0 = sum_f[k, 0]
+        f1 = sum_f[k, 1]
+        f2 = sum_f[k, 2]
+        # a · (S_T − x × S_F)
+        cx = x1 * f2 - x2 * f1
+        cy = x2 * f0 - x0 * f2
+        cz = x0 * f1 - x1 * f0
+        qfrc[jnt_dof[i]] += (
+            ax * (sum_t[k, 0] - cx) + ay * (sum_t[k, 1] - cy) + az * (sum_t[k, 2] - cz)
+        )
+
+
+_strip_kernel_python = _strip_kernel
+if _HAVE_NUMBA:
+    _strip_kernel_numba = numba.njit(cache=True, nogil=True)(_strip_kernel)
+else:  # pragma: no cover
+    _strip_kernel_numba = _strip_kernel
+
+
+class AeroCallback:
+    """Quasi-steady strip aerodynamics for one :class:`WingModel`.
+
+    Parameters
+    ----------
+    wm : WingModel
+        The compiled wing.
+    params : AeroParams
+        Flight condition (usually ``wm.wing.aero``).
+    gust : callable, optional
+        ``gust(t_s) -> w_g`` (m/s, up) at the wing's flight-path station; e.g.
+        ``lambda t: field.velocity_m_s(t)``. None: still air.
+    spanwise : SpanwiseDistribution, optional
+        Spanwise gust factor f(s/L) (default uniform).
+    backend : {"numba", "python"}
+        "numba" (default when available) or the plain-Python loop of the same kernel
+        (slow; used by tests to check the compiled one).
+    """
+
+    def __init__(
+        self,
+        wm: WingModel,
+        params: AeroParams,
+        gust: GustFunction | None = None,
+        spanwise: SpanwiseDistribution | None = None,
+        backend: str = "numba",
+    ) -> None:
+        self.wm = wm
+        self.params = params
+        self.gust = gust
+        m = wm.model
+        self._address = m._address
+        lo, hi = wm.strip_bounds_m
+        self.strip_center_m = 0.5 * (lo + hi)
+        self.strip_width_m = hi - lo
+        sections = wm.sections if wm.sections is not None else WingSections(wm.wing)
+        props = sections.arrays(self.strip_center_m)
+        chord, ea = props["chord_m"], props["elastic_axis_chord"]
+        der = strip_loads_linear(params, chord, ea)
+        mask = None
+        if params.aileron is not None:
+            edges = np.concatenate([lo, [hi[-1]]])
+            mask = params.aileron.coverage(edges)
+        steady = strip_loads_steady(params, chord, ea, mask)
+        self.coef = np.ascontiguousarray(
+            np.vstack(
+                [
+                    steady.lift_n_per_m,
+                    der.dlift_dtwist,
+                    der.dlift_dtwist_rate,
+                    der.dlift_dplunge_rate,
+                    der.dlift_dgust,
+                    steady.moment_nm_per_m,
+                    der.dmoment_dtwist,
+                    der.dmoment_dtwist_rate,
+                    der.dmoment_dplunge_rate,
+                    der.dmoment_dgust,
+                    steady.drag_n_per_m,
+                ]
+            )
+        )
+        sw = spanwise or SpanwiseDistribution("uniform")
+        self.factor = np.ascontiguousarray(sw.factor(self.strip_center_m / wm.span_m))
+        self.bodies = np.asarray(wm.segment_body_ids, dtype=np.int64)
+        self.offset = np.ascontiguousarray(self.strip_center_m - wm.hinge_s_m)
+        self.width = np.ascontiguousarray(self.strip_width_m)
+        slot_of_body = {int(b): k for k, b in enumerate(self.bodies)}
+        jnt_ids, slots, dofs = [], [], []
+        for j in range(m.njnt):
+            b = int(m.jnt_bodyid[j])
+            if b in slot_of_body and m.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE:
+                jnt_ids.append(j)
+                slots.append(slot_of_body[b])
+                dofs.append(int(m.jnt_dofadr[j]))
+        self.jnt_ids = np.array(jnt_ids, dtype=np.int64)
+        self.jnt_slot = np.array(slots, dtype=np.int64)
+        self.jnt_dof = np.array(dofs, dtype=np.int64)
+        self.root_body = int(m.body_rootid[self.bodies[0]])
+        # a wing under a moving body: its loads also act on the chain above the root
+        self.parent_body = int(m.body_parentid[self.bodies[0]])
+        self._origin = np.zeros(3)
+        self._moving_root = False
+        b = self.parent_body
+        while b != 0:
+            self._moving_root |= bool(m.body_dofnum[b] > 0)
+            b = int(m.body_parentid[b])
+        n = len(self.bodies)
+        self.state = np.zeros((n, 6))
+        self._sum_f = np.zeros((n, 3))
+        self._sum_t = np.zeros((n, 3))
+        if backend not in ("numba", "python"):
+            raise ValueError(f"backend = {backend!r}: 'numba' or 'python'")
+        self._kernel = _strip_kernel_numba if backend == "numba" else _strip_kernel_python
+        self._views: tuple | None = None
+        self._views_of: int | None = None
+
+    # -- evaluation ----------------------------------------------------------------------
+    def _bind(self, d: mujoco.MjData) -> tuple:
+        if self._views_of != d._address:
+            self._views = (
+                d.xpos,
+                d.xmat,
+                d.cvel,
+                d.subtree_com[self.root_body],
+                d.xanchor,
+                d.xaxis,
+                d.qfrc_passive,
+            )
+            self._views_of = d._address
+        return self._views  # type: ignore[return-value]
+
+    def gust_at(self, t_s: float) -> float:
+        """Gust velocity at the flight-path station at time ``t_s`` (0 without a gust)."""
+        return 0.0 if self.gust is None else float(self.gust(t_s))
+
+    def apply(self, d: mujoco.MjData) -> None:
+        """Add the aerodynamic generalized forces of the current state to ``qfrc_passive``."""
+        xpos, xmat, cvel, com, xanchor, xaxis, qfrc = self._bind(d)
+        self._kernel(
+            self.gust_at(d.time),
+            xpos,
+            xmat,
+            cvel,
+            com,
+            self.bodies,
+            self.offset,
+            self.width,
+            self.coef,
+            self.factor,
+            xanchor,
+            xaxis,
+            self.jnt_slot,
+            self.jnt_ids,
+            self.jnt_dof,
+            qfrc,
+            self.state,
+            self._sum_f,
+            self._sum_t,
+        )
+        if self._moving_root:
+            # resultant force, and moment about the world origin, on the root's parent chain
+            mujoco.mj_applyFT(
+                self.wm.model,
+                d,
+                self._sum_f[0],
+                self._sum_t[0],
+                self._origin,
+                self.parent_body,
+                qfrc,
+            )
+
+    def __call__(self, m: mujoco.MjModel, d: mujoco.MjData) -> None:
+        if m._address == self._address:
+            self.apply(d)
+
+    def strip_loads_now(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Lift (N/m), moment about the EA (N·m/m) and drag of each strip at the last call."""
+        return self.state[:, 4].copy(), self.state[:, 5].copy(), self.coef[10].copy()
+
+
+def _dispatch(m: mujoco.MjModel, d: mujoco.MjData) -> None:
+    """The process-global ``mjcb_passive``: the callback registered for ``m``, if any."""
+    callback = _REGISTRY.get(m._address)
+    if callback is not None:
+        callback.apply(d)
+
+
+@contextlib.contextmanager
+def installed(callback: AeroCallback) -> Iterator[AeroCallback]:
+    """Register ``callback`` for its model in MuJoCo's process-global ``mjcb_passive``.
+
+    Several callbacks (one per model) can be installed at once; each acts on its own model.
+    Build (compile) models before entering: MuJoCo's compiler runs the passive callback
+    on an internal model that the Python bindings cannot wrap, and compiling fails.
+    Raises if a different callback is already installed for the same model; restores the
+    previous passive callback (normally none) when the last one leaves, also on error.
+    """
+    key = callback._address
+    other = _REGISTRY.get(key)
+    if other is callback:  # nested use of the same callback
+        yield callback
+        return
+    if other is not None:
+        raise AvcMjError(
+            f"an aerodynamic callback is already installed for model '{other.wm.wing.name}' "
+            "(one callback per model)"
+        )
+    previous = mujoco.get_mjcb_passive() if not _REGISTRY else None
+    if not _REGISTRY:
+        mujoco.set_mjcb_passive(_dispatch)
+    _REGISTRY[key] = callback
+    try:
+        yield callback
+    finally:
+        del _REGISTRY[key]
+        if not _REGISTRY:
+            mujoco.set_mjcb_passive(previous)

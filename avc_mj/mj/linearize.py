@@ -1,0 +1,162 @@
+"""Linear models of the MuJoCo wing, its joint-space modes, and their modal coordinates.
+
+:func:`linearize` differentiates one MuJoCo step (``mjd_transitionFD``, centred) about an
+equilibrium and turns the discrete map into a continuous-time model. Two conversions:
+
+``method="euler"`` (default): exact inversion of MuJoCo's semi-implicit Euler step,
+    v⁺ = v + h M̃⁻¹ (f(q, v) + B u),  q⁺ = q + h v⁺,  M̃ = M + h·diag(dof_damping)
+    (joint damping implicit, "eulerdamp"). The velocity rows of A_d, B_d are h M̃⁻¹ ∂f/∂q,
+    I + h M̃⁻¹ ∂f/∂v and h M̃⁻¹ B; multiplying by M̃/h gives ∂f/∂q, ∂f/∂v, B exactly (to
+    finite-difference round-off, ~1e-10 relative here) at any step h, and
+    A_c = [[0, I], [M⁻¹ ∂f/∂q, M⁻¹ ∂f/∂v]], B_c = [[0], [M⁻¹ B]].
+``method="logm"``: the generic conversion A_c = logm(A_d)/h, B_c from the zero-order-hold
+    relation B_d = A_c⁻¹ (A_d − I) B_c, of the map of the model's own integrator. This is the
+    continuous equivalent of the simulation as run (integrator distortion included). It is
+    NOT the continuous model even at small h: the stiffness-proportional damping makes the
+    highest modes overdamped with rates c ≈ 2ζ ω_max²/ω_1 ≫ 1/h, the map's error is
+    O(c h), and round-off grows as 1/h (docs/mujoco_model.md has the measured table).
+
+``mjd_transitionFD`` runs the full pipeline, so a ``mjcb_passive`` callback installed at call
+time (aerodynamics) is part of the result (as explicit forces in f); nothing is cached.
+"""
+
+from __future__ import annotations
+
+import control
+import mujoco
+import numpy as np
+import scipy.linalg
+
+from avc_mj.core.errors import ArgumentError
+from avc_mj.mj.build import WingModel
+from avc_mj.mj.integrator import MJ_INTEGRATORS, stiffness_and_mass, temporary_options
+
+METHODS = ("euler", "logm")
+
+
+def _vector(value: np.ndarray | None, size: int, default: np.ndarray, field: str) -> np.ndarray:
+    if value is None:
+        return default.copy()
+    arr = np.asarray(value, dtype=float).ravel()
+    if arr.shape != (size,) or not np.all(np.isfinite(arr)):
+        raise ArgumentError(field, value, f"{size} finite numbers")
+    return arr
+
+
+def linearize(
+    wm: WingModel,
+    *,
+    qpos: np.ndarray | None = None,
+    ctrl: np.ndarray | None = None,
+    eps: float = 1e-6,
+    dt_s: float | None = None,
+    method: str = "euler",
+) -> control.StateSpace:
+    """Continuous-time linear model of the MuJoCo wing about (qpos, qvel = 0, ctrl).
+
+    Parameters
+    ----------
+    wm : WingModel
+        The wing (its model's time step and integrator are changed during the call and
+        restored).
+    qpos : array, optional
+        Equilibrium joint angles (default ``qpos0``, the straight wing).
+    ctrl : array, optional
+        Actuator inputs there (default zero): patch volts, then F_tip, T_tip.
+    eps : float
+        Finite-difference perturbation of ``mjd_transitionFD`` (centred).
+    dt_s : float, optional
+        Step of the differentiated map (default: the model's time step).
+    method : str
+        ``"euler"`` (exact, default) or ``"logm"`` (see the module docstring).
+
+    Returns
+    -------
+    control.StateSpace
+        States ``qpos[<joint>]`` then ``qvel[<joint>]``; inputs ``V[k]``, ``F_tip``,
+        ``T_tip``; outputs ``wm.output_names`` (tip_w, tip_theta, root_M, root_T, s[k]).
+    """
+    if method not in METHODS:
+        raise ArgumentError("method", method, f"one of {METHODS}")
+    if not (eps > 0.0 and np.isfinite(eps)):
+        raise ArgumentError("eps", eps, "a small positive number")
+    m = wm.model
+    dt = m.opt.timestep if dt_s is None else dt_s
+    if not (dt > 0.0 and np.isfinite(dt)):
+        raise ArgumentError("dt_s", dt_s, "a positive time step, s")
+    if method == "logm" and m.opt.integrator == MJ_INTEGRATORS["rk4"]:
+        raise ArgumentError(
+            "method", method, "'euler' for an RK4 model (no RK4 in mjd_transitionFD)"
+        )
+    d = mujoco.MjData(m)
+    d.qpos[:] = _vector(qpos, m.nq, m.qpos0, "qpos")
+    d.qvel[:] = 0.0
+    d.ctrl[:] = _vector(ctrl, m.nu, np.zeros(m.nu), "ctrl")
+    nv, nx = m.nv, 2 * m.nv + m.na
+    Ad = np.zeros((nx, nx))
+    Bd = np.zeros((nx, m.nu))
+    Cd = np.zeros((m.nsensordata, nx))
+    Dd = np.zeros((m.nsensordata, m.nu))
+    # the model itself (not a copy: a callback may recognise its model by address)
+    with temporary_options(m, dt, "euler" if method == "euler" else None):
+        mujoco.mj_forward(m, d)
+        M = np.zeros((nv, nv))
+        mujoco.mj_fullM(m, d, M)  # at the equilibrium (includes armature)
+        mujoco.mjd_transitionFD(m, d, eps, True, Ad, Bd, Cd, Dd)
+    if method == "euler":
+        Ac, Bc = _invert_euler(m, M, Ad, Bd, dt)
+    else:
+        Ac = np.real(scipy.linalg.logm(Ad)) / dt
+        Bc = np.linalg.solve(Ad - np.eye(nx), Ac @ Bd)
+    rows = wm.output_sensor_adr
+    joints = wm.joint_names
+    n_patch = len(wm.patch_actuator_ids)
+    inputs = [f"V[{k}]" for k in range(n_patch)] + ["F_tip", "T_tip"]
+    order = list(wm.patch_actuator_ids) + [wm.tip_force_actuator_id, wm.tip_torque_actuator_id]
+    dof_of = [m.jnt_dofadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, j)] for j in joints]
+    states = np.concatenate([dof_of, nv + np.asarray(dof_of)])
+    return control.ss(
+        Ac[np.ix_(states, states)],
+        Bc[np.ix_(states, order)],
+        Cd[np.ix_(rows, states)],
+        Dd[np.ix_(rows, order)],
+        states=[f"qpos[{j}]" for j in joints] + [f"qvel[{j}]" for j in joints],
+        inputs=inputs,
+        outputs=list(wm.output_names),
+        name=f"{wm.wing.name}_mujoco",
+    )
+
+
+def _invert_euler(
+    m: mujoco.MjModel, M: np.ndarray, Ad: np.ndarray, Bd: np.ndarray, h: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Exact continuous (A, B) behind a semi-implicit Euler map (module docstring).
+
+    Assumes the implicit part of the step is the joint damping only (no tendon damping,
+    no activation states), which is how :func:`avc_mj.mj.build.build_wing` builds.
+    """
+    if m.na or np.any(m.tendon_damping):
+        raise ArgumentError(
+            "model", m.na, "no activation states and no tendon damping (method='euler')"
+        )
+    nv = m.nv
+    M_tilde = M.copy()
+    if not m.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_EULERDAMP:
+        M_tilde += h * np.diag(m.dof_damping)
+    f_q = M_tilde @ Ad[nv:, :nv] / h
+    f_v = M_tilde @ (Ad[nv:, nv:] - np.eye(nv)) / h
+    b_u = M_tilde @ Bd[nv:] / h
+    Ac = np.block([[np.zeros((nv, nv)), np.eye(nv)], [np.linalg.solve(M, np.hstack([f_q, f_v]))]])
+    Bc = np.vstack([np.zeros((nv, m.nu)), np.linalg.solve(M, b_u)])
+    return Ac, Bc
+
+
+def joint_modes(wm: WingModel) -> tuple[np.ndarray, np.ndarray]:
+    """Undamped modes of the joint chain: ω (rad/s, ascending) and mass-normalised vectors.
+
+    From the joint stiffness and ``mj_fullM`` at qpos0 (``scipy.linalg.eigh``). Vectors are
+    columns in dof order (nv × nv).
+    """
+    K, M = stiffness_and_mass(wm.model)
+    w2, vec = scipy.linalg.eigh(K, M)
+    return np.sqrt(np.clip(w2, 0.0, None)), vec

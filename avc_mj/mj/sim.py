@@ -1,0 +1,295 @@
+"""The MuJoCo loop: aerodynamics, gusts and tip loads, a controller at its own period (ZOH).
+
+:func:`simulate` steps a :class:`~avc_mj.mj.build.WingModel`, optionally with the strip-theory
+callback of :mod:`avc_mj.mj.aero_callback` and a gust, applies a tip force/torque history through
+the ``F_tip``/``T_tip`` actuators, calls the controller every ``controller.period_s`` with the
+measurements (patch sensors and their rates, and modal coordinates from a least-squares modal
+filter on the hinge angles) and holds its voltages until the next call. It returns a
+:class:`~avc_mj.core.record.Record`: always, also when the run diverges (MuJoCo resets a
+diverging model silently, so its warnings are checked every step) or is interrupted, with
+``status`` and ``status_detail`` saying how it ended.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from avc_mj.config.aero import AeroParams
+from avc_mj.core.errors import SimulationDiverged
+from avc_mj.core.record import Geometry, Record, record_signals
+from avc_mj.mj.aero_callback import AeroCallback, installed
+from avc_mj.mj.build import WingModel
+from avc_mj.physics.gusts import GustField, SpanwiseDistribution, TipForceHistory
+from avc_mj.physics.sections import WingSections
+
+_BAD = (
+    mujoco.mjtWarning.mjWARN_BADQACC,
+    mujoco.mjtWarning.mjWARN_BADQPOS,
+    mujoco.mjtWarning.mjWARN_BADQVEL,
+)
+
+
+@dataclass
+class SimOptions:
+    """How to run and record one variant.
+
+    Parameters
+    ----------
+    duration_s : float
+        Simulated time.
+    sample_period_s : float, optional
+        Recording period of the scalar signals (default: every physics step).
+    frame_period_s : float
+        Period of the 3D frames for the Rerun view.
+    max_hinge_angle_rad : float
+        A hinge angle beyond this is treated as divergence (the linear structural model is
+        meaningless there). Default 1 rad.
+    """
+
+    duration_s: float
+    sample_period_s: float | None = None
+    frame_period_s: float = 0.02
+    max_hinge_angle_rad: float = 1.0
+
+
+class SensorMeasurement:
+    """The controller's measurement from MuJoCo data: the patch sensors and their rates.
+
+    ``sensor``/``sensor_rate``: the patch tendon lengths and rates (collocated sensors), as
+    perturbations about ``qpos_ref`` (the trim state the run starts from): the controllers
+    are designed on the first-order system (thesis Section 3.5). Subclasses add estimated
+    coordinates (:class:`avc_mj.bridge.modal_filter.ModalMeasurement`).
+    """
+
+    def __init__(self, wm: WingModel, qpos_ref: np.ndarray | None = None) -> None:
+        m = wm.model
+        self._s_adr = np.asarray(wm.sensor_adr, dtype=int)
+        self._sd_adr = np.asarray(wm.sensor_rate_adr, dtype=int)
+        self._qpos_ref = np.zeros(m.nq) if qpos_ref is None else np.asarray(qpos_ref, float)
+        d0 = mujoco.MjData(m)
+        d0.qpos[:] = self._qpos_ref
+        mujoco.mj_forward(m, d0)
+        self._s_ref = d0.sensordata[self._s_adr].copy()
+
+    def __call__(self, d: mujoco.MjData) -> dict[str, np.ndarray]:
+        return {
+            "sensor": d.sensordata[self._s_adr] - self._s_ref,
+            "sensor_rate": d.sensordata[self._sd_adr].copy(),
+        }
+
+
+def _sections(wm: WingModel) -> WingSections:
+    return wm.sections if wm.sections is not None else WingSections(wm.wing)
+
+
+def geometry_of(wm: WingModel) -> Geometry:
+    """Box half sizes of the segments and the segments each patch covers (for the 3D view)."""
+    sections = _sections(wm)
+    lo, hi = wm.strip_bounds_m
+    props = sections.arrays(0.5 * (lo + hi))
+    thick = np.array([wm.wing.structure.section_at(float(s)).thickness_m for s in lo])
+    half = np.column_stack([0.5 * props["chord_m"], 0.5 * (hi - lo), 0.5 * thick])
+    patches: list[list[int]] = []
+    if sections.actions is not None:
+        for a, b in sections.actions.bounds_m:
+            segs = [j for j in range(wm.segments) if hi[j] > a and lo[j] < b]
+            patches.append(segs or [int(np.argmin(np.abs(wm.node_s_m - a)))])
+    return Geometry(half, patches)
+
+
+class _Frames:
+    """Segment box centres and orientations (mid-chord, mid-strip) from MuJoCo data."""
+
+    def __init__(self, wm: WingModel) -> None:
+        lo, hi = wm.strip_bounds_m
+        centre = 0.5 * (lo + hi)
+        props = _sections(wm).arrays(centre)
+        # body frame sits on the elastic axis at the hinge; the box centre is at mid-chord
+        self.local = np.column_stack(
+            [
+                (props["elastic_axis_chord"] - 0.5) * props["chord_m"],
+                -(centre - wm.hinge_s_m),
+                np.zeros_like(centre),
+            ]
+        )
+        self.bodies = np.asarray(wm.segment_body_ids, dtype=int)
+
+    def __call__(self, d: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
+        R = d.xmat[self.bodies].reshape(-1, 3, 3)
+        pos = d.xpos[self.bodies] + np.einsum("kij,kj->ki", R, self.local)
+        return pos, d.xquat[self.bodies].copy()
+
+
+def simulate(
+    wm: WingModel,
+    options: SimOptions,
+    *,
+    name: str = "run",
+    controller: Callable | None = None,
+    measurement: Callable[[mujoco.MjData], dict[str, np.ndarray]] | None = None,
+    aero: AeroParams | None = None,
+    gust: GustField | None = None,
+    spanwise: SpanwiseDistribution | None = None,
+    tip_load: TipForceHistory | None = None,
+    qpos0: np.ndarray | None = None,
+    progress: Callable[[float], None] | None = None,
+) -> Record:
+    """Run one variant and return its record (see the module docstring).
+
+    Parameters
+    ----------
+    wm : WingModel
+        The compiled wing (time step and integrator as chosen at build time).
+    options : SimOptions
+        Duration and recording rates.
+    controller : callable, optional
+        ``controller(t_s, measurement) -> voltages`` with a ``period_s`` attribute.
+    measurement : callable, optional
+        ``measurement(data) -> dict`` of what the controller sees (default
+        :class:`SensorMeasurement` about ``qpos0``; a modal filter for controllers designed on
+        a modal model: :class:`avc_mj.bridge.modal_filter.ModalMeasurement`).
+    aero, gust, spanwise : optional
+        Flight condition (strip-theory callback installed for the run), gust field and its
+        spanwise factor.
+    tip_load : TipForceHistory, optional
+        Tip force and torque history.
+    qpos0 : array, optional
+        Initial hinge angles (e.g. a trim deflection); velocities start at zero.
+    progress : callable, optional
+        Called with the fraction done, about 100 times per run.
+    """
+    m = wm.model
+    d = mujoco.MjData(m)
+    if qpos0 is not None:
+        d.qpos[:] = qpos0
+    dt = m.opt.timestep
+    n_steps = int(math.ceil(options.duration_s / dt - 1e-9))
+    every = max(1, int(round((options.sample_period_s or dt) / dt)))
+    frame_every = max(1, int(round(options.frame_period_s / dt)))
+    n_patch = len(wm.patch_actuator_ids)
+    signals = record_signals(n_patch)
+    geometry = geometry_of(wm)
+    record = Record(
+        name,
+        n_steps // every + 2,
+        signals,
+        n_frames=n_steps // frame_every + 2,
+        geometry=geometry,
+        meta={
+            "v_max_v": float(np.max(wm.v_max_v)) if n_patch else 0.0,
+            "timestep_s": dt,
+            "integrator": mujoco.mjtIntegrator(m.opt.integrator).name,
+            "segments": wm.segments,
+        },
+    )
+    measure = None
+    if controller is not None:
+        measure = measurement if measurement is not None else SensorMeasurement(wm, qpos0)
+    frames = _Frames(wm)
+    out_idx = {n: i for i, n in enumerate(wm.output_names)}
+    i_w, i_th = out_idx["tip_w"], out_idx["tip_theta"]
+    i_m, i_t = out_idx["root_M"], out_idx["root_T"]
+    s_idx = [out_idx[f"s[{k}]"] for k in range(n_patch)]
+    patch_act = np.asarray(wm.patch_actuator_ids, dtype=int)
+    gust_fn = None if gust is None else (lambda t: float(gust.velocity_m_s(t)))
+    cb = AeroCallback(wm, aero, gust=gust_fn, spanwise=spanwise) if aero is not None else None
+    seg_s = wm.node_s_m / wm.span_m
+    span_factor = (spanwise or SpanwiseDistribution("uniform")).factor(seg_s)
+    period = getattr(controller, "period_s", None)
+    next_control = 0.0
+    volts = np.zeros(n_patch)
+    warn0 = [d.warning[w].number for w in _BAD]
+    report_every = max(1, n_steps // 100)
+
+    def sample(t: float) -> None:
+        y = wm.outputs(d)
+        g = 0.0 if gust_fn is None else gust_fn(t)
+        values = {
+            "tip_w_m": y[i_w],
+            "tip_theta_rad": y[i_th],
+            "root_bending_nm": y[i_m],
+            "root_torque_nm": y[i_t],
+            "gust_w_m_s": g,
+            "tip_force_n": d.ctrl[wm.tip_force_actuator_id],
+        }
+        if n_patch:
+            values["voltage_v"] = volts.copy()
+            values["sensor"] = y[s_idx]
+        record.append(t, values)
+
+    def frame(t: float) -> None:
+        pos, quat = frames(d)
+        g = 0.0 if gust_fn is None else gust_fn(t)
+        record.append_frame(t, pos, quat, volts.copy(), g * span_factor)
+
+    ctx = installed(cb) if cb is not None else contextlib.nullcontext()
+    try:
+        with ctx:
+            mujoco.mj_forward(m, d)
+            for step in range(n_steps + 1):
+                t = d.time
+                if tip_load is not None:
+                    d.ctrl[wm.tip_force_actuator_id] = tip_load.force_n_at(t)
+                    d.ctrl[wm.tip_torque_actuator_id] = tip_load.torque_nm_at(t)
+                if controller is not None and t >= next_control - 1e-9 * dt:
+                    volts = np.asarray(controller(t, measure(d)), dtype=float)
+                    d.ctrl[patch_act] = volts
+                    next_control += period
+                if step % every == 0:
+                    sample(t)
+                if step % frame_every == 0:
+                    frame(t)
+                if step == n_steps:
+                    break
+                mujoco.mj_step(m, d)
+                _check(wm, d, warn0, options.max_hinge_angle_rad, t + dt)
+                if progress is not None and step % report_every == 0:
+                    progress(step / n_steps)
+        record.set_status("completed")
+    except SimulationDiverged as exc:
+        record.set_status("diverged", str(exc))
+    except KeyboardInterrupt:
+        record.set_status("interrupted", f"interrupted at t = {d.time:.6g} s")
+    if progress is not None:
+        progress(1.0)
+    return record
+
+
+def _check(wm: WingModel, d: mujoco.MjData, warn0: list[int], max_angle: float, t_s: float) -> None:
+    """Raise :class:`SimulationDiverged` naming the time and the worst degree of freedom.
+
+    ``t_s`` is the time reached by the step (MuJoCo's reset sets ``d.time`` back to 0).
+    """
+    bad = any(d.warning[w].number != n0 for w, n0 in zip(_BAD, warn0, strict=True))
+    hinges = _hinge_qpos(wm)
+    angles = np.abs(d.qpos[hinges])
+    qmax = angles.max() if angles.size else 0.0
+    if not bad and qmax <= max_angle:
+        return
+    m = wm.model
+    if bad:
+        warn = next(w for w, n0 in zip(_BAD, warn0, strict=True) if d.warning[w].number != n0)
+        dof = int(d.warning[warn].lastinfo)
+        detail = f"MuJoCo {mujoco.mjtWarning(warn).name} (the model was reset)"
+    else:
+        dof = int(m.jnt_dofadr[_qpos_joint(m, int(hinges[np.argmax(angles)]))])
+        detail = f"|angle| = {qmax:.3g} rad > {max_angle:g} rad"
+    dof = min(max(dof, 0), m.nv - 1)
+    joint = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, int(m.dof_jntid[dof]))
+    raise SimulationDiverged(t_s, joint or f"dof {dof}", detail)
+
+
+def _hinge_qpos(wm: WingModel) -> np.ndarray:
+    """qpos addresses of the wing's own hinges (the angles the divergence check bounds)."""
+    return np.concatenate([wm.flap_qpos_adr, wm.twist_qpos_adr, wm.lag_qpos_adr]).astype(int)
+
+
+def _qpos_joint(m: mujoco.MjModel, qpos_adr: int) -> int:
+    """The joint whose qpos block holds address ``qpos_adr``."""
+    return int(np.searchsorted(m.jnt_qposadr, qpos_adr, side="right") - 1)

@@ -1,0 +1,242 @@
+"""The modal (Galerkin assumed-modes) wing model, thesis chapters 2–3.
+
+Generalized coordinates q = [q_b1 .. q_bn, q_t1 .. q_tm] on the bending shapes φ_i and the
+torsion shapes ψ_j of :mod:`avc_mj.physics.shapes`; w(s, t) = Σ φ_i q_bi, θ(s, t) = Σ ψ_j q_tj.
+
+    M q̈ + D q̇ + K q = Eu V + B_F F_tip + B_T T_tip
+
+M from the kinetic energy ½∫(m ẇ² − 2 m e ẇ θ̇ + I_θ θ̇²) ds (e: cg aft of the elastic axis),
+K from ½∫(EI w″² + GJ θ′²) ds including the patch layers, D = blockdiag((2ζ/ω_b1) K_bb,
+(2ζ/ω_t1) K_tt) (thesis Eq. 3.11), Eu the per-volt generalized forces (Eq. 2.22, 3.16).
+Integrals by Gauss–Legendre quadrature on each piece between section and patch boundaries.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import control
+import numpy as np
+import scipy.linalg
+
+from avc_mj.config.wing import WingConfig
+from avc_mj.physics.piezo import PatchActions
+from avc_mj.physics.sections import WingSections
+from avc_mj.physics.shapes import bending_shape, torsion_shape
+
+
+@dataclass
+class ModeInfo:
+    """One natural mode of the (undamped-frequency, damped-ratio) modal model."""
+
+    index: int
+    kind: str  # "bending" | "torsion" | "coupled"
+    omega_rad_s: float
+    damping_ratio: float
+    vector: np.ndarray = field(repr=False)
+
+    @property
+    def freq_hz(self) -> float:
+        return self.omega_rad_s / (2.0 * np.pi)
+
+
+class ModalModel:
+    """Assumed-modes model of one wing file.
+
+    Parameters
+    ----------
+    wing : WingConfig
+        The validated wing.
+    bending_modes, torsion_modes : int, optional
+        Override the wing file's mode counts.
+    """
+
+    def __init__(
+        self,
+        wing: WingConfig,
+        bending_modes: int | None = None,
+        torsion_modes: int | None = None,
+    ) -> None:
+        self.wing = wing
+        self.nb = wing.model.bending_modes if bending_modes is None else bending_modes
+        self.nt = wing.model.torsion_modes if torsion_modes is None else torsion_modes
+        self.n = self.nb + self.nt
+        self.span_m = wing.span_m
+        self.sections = WingSections(wing)
+        self.actions: PatchActions | None = self.sections.actions
+        self.quad = self.sections.quadrature
+        self._build()
+
+    # -- shapes ----------------------------------------------------------------------------
+    def bending_shapes(self, s_m: np.ndarray, derivative: int = 0) -> np.ndarray:
+        """(nb, len(s)) values of φ_i^(derivative)."""
+        sign = self.wing.model.bending_sign
+        return np.array(
+            [bending_shape(i + 1, s_m, self.span_m, derivative, sign) for i in range(self.nb)]
+        ).reshape(self.nb, -1)
+
+    def torsion_shapes(self, s_m: np.ndarray, derivative: int = 0) -> np.ndarray:
+        """(nt, len(s)) values of ψ_j^(derivative)."""
+        return np.array(
+            [torsion_shape(j + 1, s_m, self.span_m, derivative) for j in range(self.nt)]
+        ).reshape(self.nt, -1)
+
+    def displacement_maps(self, s_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Rows mapping q to w(s) and θ(s): (len(s), n) each."""
+        s = np.atleast_1d(np.asarray(s_m, dtype=float))
+        w_map = np.zeros((len(s), self.n))
+        t_map = np.zeros((len(s), self.n))
+        w_map[:, : self.nb] = self.bending_shapes(s).T
+        t_map[:, self.nb :] = self.torsion_shapes(s).T
+        return w_map, t_map
+
+    # -- properties along the span ---------------------------------------------------------
+    def section_arrays(self, s_m: np.ndarray) -> dict[str, np.ndarray]:
+        """Section properties at stations (EI and GJ include the patch layers)."""
+        return self.sections.arrays(s_m)
+
+    def _build(self) -> None:
+        s, w = self.quad.s_m, self.quad.weight_m
+        p = self.section_arrays(s)
+        nb, nt = self.nb, self.nt
+        phi, phi2 = self.bending_shapes(s), self.bending_shapes(s, 2)
+        psi, psi1 = self.torsion_shapes(s), self.torsion_shapes(s, 1)
+        M = np.zeros((self.n, self.n))
+        K = np.zeros((self.n, self.n))
+        M[:nb, :nb] = (phi * (w * p["mass_kg_m"])) @ phi.T
+        M[nb:, nb:] = (psi * (w * p["inertia_kg_m"])) @ psi.T
+        M[:nb, nb:] = -(phi * (w * p["mass_kg_m"] * p["cg_offset_m"])) @ psi.T
+        M[nb:, :nb] = M[:nb, nb:].T
+        K[:nb, :nb] = (phi2 * (w * p["ei_nm2"])) @ phi2.T
+        K[nb:, nb:] = (psi1 * (w * p["gj_nm2"])) @ psi1.T
+        self.M = 0.5 * (M + M.T)
+        self.K = 0.5 * (K + K.T)
+        zeta = self.wing.structure.damping_ratio
+        self.omega_ref_bending, self.omega_ref_torsion = self.sections.damping_reference_omegas
+        D = np.zeros_like(self.K)
+        if nb:
+            D[:nb, :nb] = 2.0 * zeta / self.omega_ref_bending * self.K[:nb, :nb]
+        if nt:
+            D[nb:, nb:] = 2.0 * zeta / self.omega_ref_torsion * self.K[nb:, nb:]
+        self.D = D
+        L = np.array([self.span_m])
+        self.b_tip_force = np.concatenate([self.bending_shapes(L)[:, 0], np.zeros(nt)])
+        self.b_tip_torque = np.concatenate([np.zeros(nb), self.torsion_shapes(L)[:, 0]])
+        root = self.section_arrays(np.array([0.0]))
+        self.c_root_moment = np.concatenate(
+            [root["ei_nm2"][0] * self.bending_shapes(np.array([0.0]), 2)[:, 0], np.zeros(nt)]
+        )
+        self.c_root_torque = np.concatenate(
+            [np.zeros(nb), root["gj_nm2"][0] * self.torsion_shapes(np.array([0.0]), 1)[:, 0]]
+        )
+        self.Eu = self._piezo_forces()
+
+    def _piezo_forces(self) -> np.ndarray:
+        if self.actions is None:
+            return np.zeros((self.n, 0))
+        a = self.actions
+        s1, s2 = a.bounds_m[:, 0], a.bounds_m[:, 1]
+        Eu = np.zeros((self.n, a.count))
+        Eu[: self.nb] = a.bending_nm_per_v * (
+            self.bending_shapes(s2, 1) - self.bending_shapes(s1, 1)
+        )
+        Eu[self.nb :] = a.twist_nm_per_v * (self.torsion_shapes(s2) - self.torsion_shapes(s1))
+        return Eu
+
+    # -- labels ----------------------------------------------------------------------------
+    @property
+    def coordinate_labels(self) -> list[str]:
+        return [f"bending{i + 1}" for i in range(self.nb)] + [
+            f"torsion{j + 1}" for j in range(self.nt)
+        ]
+
+    @property
+    def patch_labels(self) -> list[str]:
+        return self.actions.labels if self.actions is not None else []
+
+    @property
+    def n_patches(self) -> int:
+        return 0 if self.actions is None else self.actions.count
+
+    @property
+    def v_max_v(self) -> np.ndarray:
+        return np.zeros(0) if self.actions is None else self.actions.v_max_v
+
+    @property
+    def sensor_rows(self) -> np.ndarray:
+        """(np, n) map q → patch sensor (the tendon length in the MuJoCo model), rad."""
+        if self.actions is None:
+            return np.zeros((0, self.n))
+        return (self.Eu / self.actions.moment_per_volt_nm).T
+
+    # -- analysis --------------------------------------------------------------------------
+    def input_matrix(self) -> np.ndarray:
+        """(n, np + 2): patch voltages, then tip force and tip torque."""
+        return np.column_stack([self.Eu, self.b_tip_force, self.b_tip_torque])
+
+    def output_matrix(self) -> np.ndarray:
+        """(4 + np, n) on q: tip_w, tip_theta, root_M, root_T, sensors."""
+        w_tip, t_tip = self.displacement_maps(np.array([self.span_m]))
+        return np.vstack([w_tip, t_tip, self.c_root_moment, self.c_root_torque, self.sensor_rows])
+
+    def state_space(
+        self,
+        k_extra: np.ndarray | None = None,
+        d_extra: np.ndarray | None = None,
+        name: str | None = None,
+    ) -> control.StateSpace:
+        """Linear model with named signals (see ARCHITECTURE: exchange type).
+
+        States ``q[i]`` then ``qdot[i]``; inputs ``V[k]``, ``F_tip``, ``T_tip``; outputs
+        ``tip_w``, ``tip_theta``, ``root_M``, ``root_T``, ``s[k]``. ``k_extra``/``d_extra``
+        are added to K and D (e.g. aerodynamic stiffness and damping, sign as in
+        M q̈ + (D + d_extra) q̇ + (K + k_extra) q = ...).
+        """
+        K = self.K + (0 if k_extra is None else k_extra)
+        D = self.D + (0 if d_extra is None else d_extra)
+        n = self.n
+        Minv = np.linalg.inv(self.M)
+        A = np.block([[np.zeros((n, n)), np.eye(n)], [-Minv @ K, -Minv @ D]])
+        B = np.vstack([np.zeros((n, self.n_patches + 2)), Minv @ self.input_matrix()])
+        Cq = self.output_matrix()
+        C = np.hstack([Cq, np.zeros_like(Cq)])
+        Dm = np.zeros((C.shape[0], B.shape[1]))
+        return control.ss(
+            A,
+            B,
+            C,
+            Dm,
+            states=[f"q[{i}]" for i in range(n)] + [f"qdot[{i}]" for i in range(n)],
+            inputs=[f"V[{k}]" for k in range(self.n_patches)] + ["F_tip", "T_tip"],
+            outputs=["tip_w", "tip_theta", "root_M", "root_T"]
+            + [f"s[{k}]" for k in range(self.n_patches)],
+            name=name or f"{self.wing.name}_modal",
+        )
+
+    def static_tip(self, force_n: float = 0.0, torque_nm: float = 0.0) -> tuple[float, float]:
+        """Static tip flap displacement (m) and twist (rad) under a tip force and torque."""
+        q = np.linalg.solve(self.K, self.b_tip_force * force_n + self.b_tip_torque * torque_nm)
+        w_tip, t_tip = self.displacement_maps(np.array([self.span_m]))
+        return float(w_tip[0] @ q), float(t_tip[0] @ q)
+
+    @cached_property
+    def modes(self) -> list[ModeInfo]:
+        """Natural modes sorted by frequency, classified by their kinetic-energy split."""
+        w2, vec = scipy.linalg.eigh(self.K, self.M)
+        omega = np.sqrt(np.clip(w2, 0.0, None))
+        lam = np.linalg.eigvals(self.state_space().A)
+        lam = lam[lam.imag > 0]
+        out = []
+        for k in range(self.n):
+            v = vec[:, k]
+            eb = v[: self.nb] @ self.M[: self.nb, : self.nb] @ v[: self.nb]
+            et = v[self.nb :] @ self.M[self.nb :, self.nb :] @ v[self.nb :]
+            frac = eb / (eb + et) if eb + et > 0 else 0.0
+            kind = "bending" if frac > 0.99 else "torsion" if frac < 0.01 else "coupled"
+            zeta = float("nan")
+            if len(lam):
+                j = int(np.argmin(np.abs(np.abs(lam) - omega[k])))
+                zeta = float(-lam[j].real / abs(lam[j]))
+            out.append(ModeInfo(k + 1, kind, float(omega[k]), zeta, v))
+        return out

@@ -1,0 +1,106 @@
+"""Time responses of the modal model: exact zero-order-hold stepping of its state space.
+
+Inputs (patch voltages from the controller, tip force/torque, gust) are held over each step
+of length ``dt_s`` and the state advances by the exact discretisation (``control.c2d``, zoh),
+so the only approximation is that hold: choose ``dt_s`` as the controller period (or a
+divisor of it) and so that load discontinuities fall on step boundaries. Records carry the
+same signals as :func:`avc_mj.mj.sim.simulate`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import control
+import numpy as np
+
+from avc_mj.core.record import Record, record_signals
+from avc_mj.physics.gusts import GustField, TipForceHistory
+
+
+def simulate_state_space(
+    ss: control.StateSpace,
+    duration_s: float,
+    dt_s: float,
+    *,
+    name: str = "modal",
+    controller: Callable | None = None,
+    gust: GustField | None = None,
+    tip_load: TipForceHistory | None = None,
+    x0: np.ndarray | None = None,
+    v_max_v: np.ndarray | None = None,
+    measurement_map: np.ndarray | None = None,
+) -> Record:
+    """Step a modal state space (named as :meth:`ModalModel.state_space`) for ``duration_s``.
+
+    The controller (if any) is called every ``controller.period_s``, which must be a whole
+    multiple of ``dt_s``; it receives ``q``, ``qdot`` (the exact modal state, or
+    ``measurement_map @ q`` when the controller was designed on a smaller modal model: pass
+    the same modal-filter projection MuJoCo uses, e.g. ``pinv(H_design) @ H_plant``),
+    ``sensor`` and ``sensor_rate`` (the patch sensor outputs and their rates).
+    """
+    inputs = list(ss.input_labels)
+    outputs = list(ss.output_labels)
+    n = ss.nstates // 2
+    v_cols = [i for i, s in enumerate(inputs) if s.startswith("V[")]
+    i_f, i_t = inputs.index("F_tip"), inputs.index("T_tip")
+    i_g = inputs.index("w_gust") if "w_gust" in inputs else None
+    s_rows = [i for i, s in enumerate(outputs) if s.startswith("s[")]
+    o = {k: outputs.index(k) for k in ("tip_w", "tip_theta", "root_M", "root_T")}
+    sysd = control.c2d(ss, dt_s, method="zoh")
+    Ad, Bd, C = np.asarray(sysd.A), np.asarray(sysd.B), np.asarray(ss.C)
+    Cs_pos = C[s_rows, :n] if s_rows else np.zeros((0, n))
+    n_steps = int(math.ceil(duration_s / dt_s - 1e-9))
+    ctrl_every = 1
+    if controller is not None:
+        ratio = controller.period_s / dt_s
+        ctrl_every = int(round(ratio))
+        if ctrl_every < 1 or abs(ratio - ctrl_every) > 1e-6 * ratio:
+            raise ValueError(
+                f"controller period {controller.period_s} s is not a multiple of dt {dt_s} s"
+            )
+    n_patch = len(v_cols)
+    signals = record_signals(n_patch)
+    meta = {"timestep_s": dt_s, "integrator": "exact zoh"}
+    if v_max_v is not None and len(v_max_v):
+        meta["v_max_v"] = float(np.max(v_max_v))
+    record = Record(name, n_steps + 1, signals, meta=meta)
+    x = np.zeros(ss.nstates) if x0 is None else np.asarray(x0, dtype=float).copy()
+    u = np.zeros(len(inputs))
+    volts = np.zeros(n_patch)
+    for k in range(n_steps + 1):
+        t = k * dt_s
+        if tip_load is not None:
+            u[i_f] = tip_load.force_n_at(t)
+            u[i_t] = tip_load.torque_nm_at(t)
+        g = 0.0 if gust is None else float(gust.velocity_m_s(t))
+        if i_g is not None:
+            u[i_g] = g
+        if controller is not None and k % ctrl_every == 0:
+            P = measurement_map
+            meas = {
+                "q": x[:n].copy() if P is None else P @ x[:n],
+                "qdot": x[n:].copy() if P is None else P @ x[n:],
+                "sensor": Cs_pos @ x[:n],
+                "sensor_rate": Cs_pos @ x[n:],
+            }
+            volts = np.asarray(controller(t, meas), dtype=float)
+            u[v_cols] = volts
+        y = C @ x
+        values = {
+            "tip_w_m": y[o["tip_w"]],
+            "tip_theta_rad": y[o["tip_theta"]],
+            "root_bending_nm": y[o["root_M"]],
+            "root_torque_nm": y[o["root_T"]],
+            "gust_w_m_s": g,
+            "tip_force_n": u[i_f],
+        }
+        if n_patch:
+            values["voltage_v"] = volts.copy()
+            values["sensor"] = y[s_rows]
+        record.append(t, values)
+        if k < n_steps:
+            x = Ad @ x + Bd @ u
+    record.set_status("completed")
+    return record

@@ -1,0 +1,308 @@
+"""Quasi-steady strip-theory aerodynamics (thesis Section 3.3, Eq. 3.13).
+
+One implementation for both models: the MuJoCo passive callback evaluates it every physics
+step through :class:`StripLoadEvaluator` (geometry precomputed, results written into
+preallocated buffers), and the modal model projects the per-unit-span derivatives from
+:func:`strip_loads_linear`, which are obtained *from* the same evaluator by unit
+perturbations, so the two models cannot drift apart.
+
+Local wing frame: ``s`` along the span, flap displacement ``w`` up (+z), twist ``theta``
+positive leading-edge up; the chordwise coordinate ``x`` runs from the leading edge (0) to
+the trailing edge (``c``); the wing flies towards the leading edge at speed ``V``.
+Per strip, with ``q = rho V^2 / 2``::
+
+    alpha = alpha_r + theta - alpha_0 + (w_g - w_dot) / V + (x_p - x_ea) theta_dot / V
+    L     = q c (c_l0 + a alpha + a tau delta)   # tau delta only on aileron strips
+    M_ea  = L (x_ea - x_ac) + q c^2 c_m0         # about the elastic axis, LE up
+    D     = q c c_d0                             # along the flight path, resisting
+
+``x_p`` is the pitch-rate point (default three-quarter chord). The lift is taken normal to
+the flight path (small angles); at ``V = 0`` every load is exactly zero (the ``1/V`` factor
+is replaced by 0, which is the limit of ``q/V``). See docs/aerodynamics.md.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from avc_mj.config.aero import AeroParams
+from avc_mj.core.errors import ArgumentError
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(slots=True)
+class StripLoads:
+    """Per-unit-span loads on n strips (arrays of shape (n,)).
+
+    Attributes
+    ----------
+    lift_n_per_m : ndarray
+        Lift, N/m, along local +z (normal to the flight path).
+    drag_n_per_m : ndarray
+        Drag, N/m, along the flight path, opposing the motion (towards the trailing edge).
+    moment_nm_per_m : ndarray
+        Pitching moment about the elastic axis, N*m/m, positive leading-edge up.
+    """
+
+    lift_n_per_m: FloatArray
+    drag_n_per_m: FloatArray
+    moment_nm_per_m: FloatArray
+
+    @classmethod
+    def empty(cls, n_strips: int) -> StripLoads:
+        """Preallocated buffers for ``n_strips`` strips (to pass as ``out``)."""
+        return cls(np.empty(n_strips), np.empty(n_strips), np.empty(n_strips))
+
+
+class StripDerivatives(NamedTuple):
+    """Per-unit-span derivatives of lift (N/m) and EA moment (N*m/m), each of shape (n,)."""
+
+    dlift_dtwist: FloatArray
+    dlift_dtwist_rate: FloatArray
+    dlift_dplunge_rate: FloatArray
+    dmoment_dtwist: FloatArray
+    dmoment_dtwist_rate: FloatArray
+    dmoment_dplunge_rate: FloatArray
+    dlift_dgust: FloatArray
+    dmoment_dgust: FloatArray
+
+
+class StripLoadEvaluator:
+    """Strip loads for fixed strip geometry: everything geometry-dependent precomputed.
+
+    Parameters
+    ----------
+    params : AeroParams
+        Flight condition and section aerodynamics.
+    chord_m : array_like, scalar or (n,)
+        Chord of each strip, > 0.
+    elastic_axis_chord : array_like, scalar or (n,)
+        Elastic-axis position, fraction of chord from the LE, in [0, 1].
+    aileron_mask : array_like, scalar or (n,), optional
+        Fraction of each strip covered by the aileron (see :meth:`AileronParams.coverage`).
+        Required when ``params.aileron`` is set; ignored otherwise.
+    n_strips : int, optional
+        Number of strips when every geometric input is a scalar.
+    """
+
+    def __init__(
+        self,
+        params: AeroParams,
+        chord_m: ArrayLike,
+        elastic_axis_chord: ArrayLike,
+        aileron_mask: ArrayLike | None = None,
+        n_strips: int | None = None,
+    ) -> None:
+        if params.aileron is not None and aileron_mask is None:
+            raise ArgumentError(
+                "aileron_mask", None, "strip coverage in [0, 1] when an aileron is set"
+            )
+        mask_in = 0.0 if params.aileron is None else aileron_mask
+        arrays = [np.asarray(v, dtype=float) for v in (chord_m, elastic_axis_chord, mask_in)]
+        try:
+            shape = np.broadcast_shapes(*(a.shape for a in arrays), (n_strips or 1,))
+        except ValueError:
+            shape = ()
+        if len(shape) != 1:
+            raise ArgumentError("chord_m", shape, "scalars or 1-D arrays of equal size")
+        chord, ea, mask = (np.broadcast_to(a, shape).copy() for a in arrays)
+        if not np.all(np.isfinite(chord) & (chord > 0.0)):
+            raise ArgumentError("chord_m", chord_m, "finite values > 0")
+        if not np.all((ea >= 0.0) & (ea <= 1.0)):
+            raise ArgumentError("elastic_axis_chord", elastic_axis_chord, "[0, 1]")
+        if not np.all((mask >= 0.0) & (mask <= 1.0)):
+            raise ArgumentError("aileron_mask", aileron_mask, "fractions in [0, 1]")
+
+        self.params = params
+        self.n_strips = shape[0]
+        q_c = params.dynamic_pressure_pa * chord
+        a = params.lift_slope_per_rad
+        # 1/V is replaced by 0 at V = 0: every term it multiplies also carries q = 0.
+        inv_v = 0.0 if params.speed_m_s == 0.0 else 1.0 / params.speed_m_s
+        alpha_const = params.root_incidence_rad - params.zero_lift_angle_rad
+        if params.aileron is not None:
+            alpha_const = alpha_const + (
+                params.aileron.effectiveness * params.aileron.deflection_rad * mask
+            )
+        x_ea_m = ea * chord
+        self._lift_const = q_c * (params.cl0 + a * alpha_const)
+        self._lift_per_twist = q_c * a
+        self._lift_per_normal_speed = q_c * a * inv_v
+        self._lift_per_twist_rate = (
+            q_c * a * inv_v * (params.pitch_rate_point_chord * chord - x_ea_m)
+        )
+        self._moment_arm_m = x_ea_m - params.aero_center_chord * chord
+        # Theodorsen's non-circulatory velocity terms (C(k) plays no part in them)
+        half_chord = 0.5 * chord
+        a_semi = (x_ea_m - half_chord) / half_chord
+        rho_v = params.rho_kg_m3 * params.speed_m_s if params.noncirculatory_rate_terms else 0.0
+        self._nc_lift_per_twist_rate = np.pi * rho_v * half_chord**2
+        self._nc_moment_per_twist_rate = -np.pi * rho_v * half_chord**3 * (0.5 - a_semi)
+        self._moment_const = q_c * chord * params.cm0_ac
+        self._drag = q_c * params.cd0
+        self._has_nc = bool(params.noncirculatory_rate_terms and params.speed_m_s > 0.0)
+
+    def evaluate(
+        self,
+        twist_rad: ArrayLike,
+        twist_rate_rad_s: ArrayLike,
+        plunge_rate_m_s: ArrayLike,
+        gust_w_m_s: ArrayLike,
+        out: StripLoads | None = None,
+    ) -> StripLoads:
+        """Loads for the current strip states (scalars or (n,) arrays).
+
+        Parameters
+        ----------
+        twist_rad, twist_rate_rad_s : array_like
+            Elastic twist (LE up) and its rate.
+        plunge_rate_m_s : array_like
+            Flap velocity ``w_dot`` of the elastic axis, up positive.
+        gust_w_m_s : array_like
+            Vertical gust velocity at the strip, up positive.
+        out : StripLoads, optional
+            Buffers of shape (n,) to write into (no allocation); returned.
+
+        Returns
+        -------
+        StripLoads
+        """
+        if out is None:
+            out = StripLoads.empty(self.n_strips)
+        lift, moment = out.lift_n_per_m, out.moment_nm_per_m
+        np.subtract(gust_w_m_s, plunge_rate_m_s, out=lift)
+        lift *= self._lift_per_normal_speed
+        np.multiply(self._lift_per_twist, twist_rad, out=moment)  # moment buffer as scratch
+        lift += moment
+        np.multiply(self._lift_per_twist_rate, twist_rate_rad_s, out=moment)
+        lift += moment
+        lift += self._lift_const
+        np.multiply(lift, self._moment_arm_m, out=moment)
+        moment += self._moment_const
+        if self._has_nc:
+            # the circulatory lift acts at the aerodynamic centre; the non-circulatory moment
+            # about the elastic axis already includes the arm of its own lift
+            moment += self._nc_moment_per_twist_rate * twist_rate_rad_s
+            lift += self._nc_lift_per_twist_rate * twist_rate_rad_s
+        out.drag_n_per_m[...] = self._drag
+        return out
+
+
+def strip_loads(
+    params: AeroParams,
+    chord_m: ArrayLike,
+    elastic_axis_chord: ArrayLike,
+    twist_rad: ArrayLike,
+    twist_rate_rad_s: ArrayLike,
+    plunge_rate_m_s: ArrayLike,
+    gust_w_m_s: ArrayLike,
+    aileron_mask: ArrayLike | None = None,
+    out: StripLoads | None = None,
+) -> StripLoads:
+    """Quasi-steady strip loads per unit span (Eq. 3.13); see the module docstring.
+
+    Every array is (n,) or a scalar (broadcast). For repeated calls on the same geometry
+    use :class:`StripLoadEvaluator`, which this function builds and calls.
+
+    Parameters
+    ----------
+    params : AeroParams
+        Flight condition and section aerodynamics.
+    chord_m, elastic_axis_chord : array_like
+        Strip chord (m, > 0) and elastic-axis position (fraction of chord from the LE).
+    twist_rad, twist_rate_rad_s : array_like
+        Elastic twist (LE up) and its rate.
+    plunge_rate_m_s : array_like
+        Flap velocity of the elastic axis, up positive.
+    gust_w_m_s : array_like
+        Vertical gust velocity at the strip, up positive.
+    aileron_mask : array_like, optional
+        Aileron coverage of each strip in [0, 1]; required when ``params.aileron`` is set.
+    out : StripLoads, optional
+        Preallocated (n,) buffers to write into; returned.
+
+    Returns
+    -------
+    StripLoads
+        Lift (N/m, +z), drag (N/m, resisting), moment about the elastic axis (N*m/m, LE up).
+    """
+    states = (twist_rad, twist_rate_rad_s, plunge_rate_m_s, gust_w_m_s)
+    shape = np.broadcast_shapes(*(np.shape(v) for v in states), (1,))
+    evaluator = StripLoadEvaluator(
+        params, chord_m, elastic_axis_chord, aileron_mask, n_strips=shape[-1]
+    )
+    return evaluator.evaluate(*states, out=out)
+
+
+def strip_loads_linear(
+    params: AeroParams, chord_m: ArrayLike, elastic_axis_chord: ArrayLike
+) -> StripDerivatives:
+    """Per-unit-span derivatives of lift and EA moment, by unit perturbations of the evaluator.
+
+    The loads are affine in (twist, twist rate, plunge rate, gust), so the difference between
+    a unit perturbation and the zero state is the exact derivative. The aileron (a constant
+    term) does not enter; see :func:`aileron_derivatives`.
+
+    Returns
+    -------
+    StripDerivatives
+        ``(dL/dtheta, dL/dthetadot, dL/dwdot, dM/dtheta, dM/dthetadot, dM/dwdot, dL/dgust,
+        dM/dgust)``, each (n,).
+    """
+    evaluator = StripLoadEvaluator(
+        replace(params, aileron=None), chord_m, elastic_axis_chord, n_strips=None
+    )
+    zero = evaluator.evaluate(0.0, 0.0, 0.0, 0.0)
+    unit = np.eye(4)
+    lift, moment = [], []
+    for row in unit:
+        loads = evaluator.evaluate(*row)
+        lift.append(loads.lift_n_per_m - zero.lift_n_per_m)
+        moment.append(loads.moment_nm_per_m - zero.moment_nm_per_m)
+    # rows: twist, twist rate, plunge rate, gust
+    return StripDerivatives(
+        lift[0], lift[1], lift[2], moment[0], moment[1], moment[2], lift[3], moment[3]
+    )
+
+
+def strip_loads_steady(
+    params: AeroParams,
+    chord_m: ArrayLike,
+    elastic_axis_chord: ArrayLike,
+    aileron_mask: ArrayLike | None = None,
+) -> StripLoads:
+    """Loads at zero deformation, zero rates and no gust (cl0, incidence, aileron): for trim."""
+    return strip_loads(params, chord_m, elastic_axis_chord, 0.0, 0.0, 0.0, 0.0, aileron_mask)
+
+
+def aileron_derivatives(
+    params: AeroParams,
+    chord_m: ArrayLike,
+    elastic_axis_chord: ArrayLike,
+    aileron_mask: ArrayLike,
+) -> tuple[FloatArray, FloatArray]:
+    """Per-unit-span ``(dL/d delta, dM/d delta)`` of the aileron (zero if none is set).
+
+    Computed, like :func:`strip_loads_linear`, from the evaluator by a unit deflection.
+    """
+    if params.aileron is None:
+        zeros = np.zeros(np.broadcast_shapes(np.shape(chord_m), np.shape(aileron_mask), (1,)))
+        return zeros, zeros.copy()
+    at = [
+        strip_loads_steady(
+            replace(params, aileron=replace(params.aileron, deflection_rad=d)),
+            chord_m,
+            elastic_axis_chord,
+            aileron_mask,
+        )
+        for d in (0.0, 1.0)
+    ]
+    return (
+        at[1].lift_n_per_m - at[0].lift_n_per_m,
+        at[1].moment_nm_per_m - at[0].moment_nm_per_m,
+    )

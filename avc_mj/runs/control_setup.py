@@ -1,0 +1,141 @@
+"""Controllers of a scenario variant, designed on the variant's linear modal model.
+
+The bridge between scenario settings and :mod:`controllers` (which knows nothing of avc_mj):
+which law, on which linear model, with which limits. Each variant uses:
+
+- ``piezo_damping``: thesis Eq. 3.33–3.34 on the design model's Eu and D, fed by modal rates
+  from the modal filter (least squares on the hinge rates);
+- ``rate_feedback``: collocated direct velocity feedback V = −g ṡ, the same gain for every
+  patch (the fair law for comparing patch angles);
+- ``ppf``: Eq. 10 of the slewing-beam note on the targeted modes, fed by the collocated patch
+  sensors, gains given as fractions of the single-mode stability limit;
+- ``lqr``: on the design model (aeroelastic when the scenario says so), state from the modal
+  filter or a Kalman filter on the patch sensors;
+- ``lqr+piezo_damping``: the sum of both, clipped together.
+"""
+
+from __future__ import annotations
+
+import control
+import numpy as np
+
+from avc_mj.core.errors import ConfigError
+from avc_mj.modal.model import ModalModel
+from avc_mj.runs.scenario import ControllerSettings
+from avc_mj.controllers import LQR, PPF, KalmanNoise, LQRWeights, PiezoDamping
+from avc_mj.controllers.base import ControllerError
+from avc_mj.controllers.combine import Sum
+from avc_mj.controllers.rate_feedback import RateFeedback
+
+
+def make_controller(
+    settings: ControllerSettings,
+    design: ModalModel,
+    plant: control.StateSpace,
+    *,
+    file: str = "<scenario>",
+    field: str = "controller",
+) -> object | None:
+    """The controller of a variant, or None for the open loop.
+
+    A design that fails its own checks raises :class:`ConfigError` naming ``file`` and
+    ``field`` (the variant) with the controller's reason.
+    """
+    kind = settings.kind
+    if kind == "none":
+        return None
+    if design.n_patches == 0:
+        raise ConfigError(file, field, kind, "a wing with [patches] for a controller")
+    try:
+        parts = []
+        if kind in ("lqr", "lqr+piezo_damping"):
+            parts.append(_lqr(settings, design, plant))
+        if kind in ("piezo_damping", "lqr+piezo_damping"):
+            parts.append(
+                PiezoDamping.design(
+                    design.Eu,
+                    design.D,
+                    psi=settings.psi,
+                    period_s=settings.period_s,
+                    v_max_v=design.v_max_v,
+                    mass=design.M,
+                    stiffness=design.K,
+                    pinv_rtol=settings.pinv_rtol,
+                )
+            )
+        if kind == "ppf":
+            parts.append(_ppf(settings, design, plant))
+        if kind == "rate_feedback":
+            parts.append(
+                RateFeedback(settings.rate_gain_v_s_per_rad, settings.period_s, design.v_max_v)
+            )
+    except ControllerError as exc:
+        raise ConfigError(file, f"{field} ({kind}): {exc.field}", exc.value, exc.allowed) from None
+    return parts[0] if len(parts) == 1 else Sum(parts)
+
+
+def _lqr(settings: ControllerSettings, design: ModalModel, plant: control.StateSpace) -> LQR:
+    s = settings.lqr
+    weights = LQRWeights(s.tip_w_m, s.tip_theta_rad, s.voltage_v, s.modal_rate_weight)
+    noise = None
+    if s.estimator == "kalman":
+        noise = KalmanNoise(s.process_noise, s.sensor_noise)
+    return LQR.design(
+        plant,
+        weights=weights,
+        period_s=settings.period_s,
+        v_max_v=design.v_max_v,
+        estimator=s.estimator,
+        kalman_noise=noise,
+    )
+
+
+def _ppf(settings: ControllerSettings, design: ModalModel, plant: control.StateSpace) -> PPF:
+    p = settings.ppf
+    common = dict(
+        target_modes=p.target_modes,
+        zeta_f=p.zeta_f,
+        period_s=settings.period_s,
+        v_max_v=design.v_max_v,
+    )
+    probe = PPF.design(plant, gains=np.zeros(len(p.target_modes)), **common)
+    gains = np.asarray(p.gains) * probe.gain_limits
+    return PPF.design(plant, gains=gains, **common)
+
+
+def state_feedback_gain(controller: object, n_modes: int) -> np.ndarray | None:
+    """The (np, 2n) gain ``V = −F x`` of a static state-feedback law (LQR on the full or
+    modal-filter state, piezo damping, their sum); None for dynamic laws (PPF, Kalman)."""
+    if isinstance(controller, Sum):
+        parts = [state_feedback_gain(c, n_modes) for c in controller.members]
+        return None if any(p is None for p in parts) else np.sum(parts, axis=0)
+    if isinstance(controller, PiezoDamping) and controller.rate_source == "qdot":
+        return np.hstack([np.zeros_like(controller.gain), controller.gain])
+    if isinstance(controller, LQR) and controller.estimator != "kalman":
+        return np.asarray(controller.K)
+    return None
+
+
+def linear_eigenvalues(controller: object, plant: control.StateSpace) -> dict[str, list]:
+    """Open- and closed-loop eigenvalues of the design model (continuous, no saturation,
+    no sampling): the analogue of thesis Table 4.3."""
+    A = np.asarray(plant.A)
+    out = {"open_loop": _sorted(np.linalg.eigvals(A))}
+    n = A.shape[0] // 2
+    if controller is None:
+        return out
+    if isinstance(controller, PPF):
+        out["closed_loop"] = _sorted(controller.closed_loop_eigs)
+        return out
+    F = state_feedback_gain(controller, n)
+    if F is None:
+        return out
+    v_cols = [i for i, s in enumerate(plant.input_labels) if s.startswith("V[")]
+    B = np.asarray(plant.B)[:, v_cols]
+    out["closed_loop"] = _sorted(np.linalg.eigvals(A - B @ F))
+    return out
+
+
+def _sorted(lam: np.ndarray) -> list[complex]:
+    lam = np.asarray(lam)
+    return [complex(x) for x in lam[np.lexsort((lam.imag, np.abs(lam)))]]

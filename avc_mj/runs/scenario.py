@@ -1,0 +1,282 @@
+"""Scenario files: a wing, a flight condition, a load or gust, and variants to compare.
+
+One TOML file per scenario (format: ``docs/scenario_file.md``). Every field is validated with
+the same standard as the wing files: errors name the file, the field, the value and what is
+allowed. Variants share the scenario's settings and may override the wing (e.g. the patch
+angle) and choose a controller.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from avc_mj.config.wing import WingConfig, load_wing, merge_tables
+from avc_mj.core.errors import ConfigError
+from avc_mj.physics.gusts import SpanwiseDistribution, TipForceHistory, gust_from_dict
+from avc_mj.config.tomlcheck import Table, load_toml
+
+CONTROLLER_KINDS = ("none", "piezo_damping", "rate_feedback", "ppf", "lqr", "lqr+piezo_damping")
+
+
+@dataclass(frozen=True)
+class LQRSettings:
+    tip_w_m: float
+    tip_theta_rad: float
+    voltage_v: float
+    modal_rate_weight: float
+    estimator: str  # "modal_filter" | "kalman" | "full_state"
+    process_noise: float
+    sensor_noise: float
+
+
+@dataclass(frozen=True)
+class PPFSettings:
+    target_modes: tuple[int, ...]
+    gains: tuple[float, ...]
+    zeta_f: float
+
+
+@dataclass(frozen=True)
+class ControllerSettings:
+    kind: str
+    period_s: float
+    psi: float = 0.0
+    pinv_rtol: float | None = None
+    rate_gain_v_s_per_rad: float = 0.0
+    lqr: LQRSettings | None = None
+    ppf: PPFSettings | None = None
+
+
+@dataclass(frozen=True)
+class Variant:
+    name: str
+    wing_overrides: dict[str, Any]
+    controller: ControllerSettings
+
+
+@dataclass(frozen=True)
+class Scenario:
+    name: str
+    description: str
+    source: Path
+    wing_path: Path
+    wing_overrides: dict[str, Any]
+    duration_s: float
+    seed: int
+    segments: int | None
+    integrator: str | None
+    timestep_s: float | None
+    aero: bool
+    speed_m_s: float | None
+    start_from_trim: bool
+    gust: dict[str, Any] | None
+    spanwise: SpanwiseDistribution
+    load: TipForceHistory | None
+    design_bending_modes: int
+    design_torsion_modes: int
+    design_with_aero: bool
+    sample_period_s: float | None
+    frame_period_s: float
+    rerun: bool
+    plots: bool
+    variants: tuple[Variant, ...] = field(default_factory=tuple)
+
+    def wing_for(self, variant: Variant) -> WingConfig:
+        """The validated wing of a variant (scenario and variant overrides applied)."""
+        over = merge_tables(self.wing_overrides, variant.wing_overrides)
+        model_over: dict[str, Any] = {}
+        if self.segments is not None:
+            model_over["segments"] = self.segments
+        if self.integrator is not None:
+            model_over["integrator"] = self.integrator
+        if self.timestep_s is not None:
+            model_over["timestep_s"] = self.timestep_s
+        if model_over:
+            over = merge_tables(over, {"model": model_over})
+        if self.aero and self.speed_m_s is not None:
+            over = merge_tables(over, {"aero": {"speed_m_s": self.speed_m_s}})
+        try:
+            return load_wing(self.wing_path, overrides=over)
+        except ConfigError as exc:
+            raise ConfigError(
+                str(self.source),
+                f"variants[{variant.name}] -> {exc.file}: {exc.field}",
+                exc.value,
+                exc.allowed,
+            ) from None
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read and validate a scenario file."""
+    path = Path(path)
+    top = Table(load_toml(path), str(path))
+    name = top.get_str("name")
+    description = top.get_str("description", "")
+    wing_rel = top.get_str("wing")
+    wing_path = (path.parent / wing_rel).resolve()
+    if not wing_path.is_file():
+        raise top.error("wing", wing_rel, f"a wing file relative to {path.parent} (not found)")
+    overrides = _plain_table(top, "wing_overrides")
+    duration = top.get_float("duration_s", min=0.0, min_exclusive=True)
+    seed = top.get_int("seed", 0, min=0)
+    mt = top.get_table("model") or Table({}, str(path), "model")
+    segments = mt.get_int("segments", None, min=2, max=512) if mt.has("segments") else None
+    integrator = (
+        mt.get_str("integrator", choices=("auto", "euler", "implicitfast", "implicit", "rk4"))
+        if mt.has("integrator")
+        else None
+    )
+    timestep = mt.get_float("timestep_s", None, min=0.0, min_exclusive=True, allow_none=True)
+    mt.finish()
+    ft = top.get_table("flight") or Table({}, str(path), "flight")
+    aero = ft.get_bool("aero", False)
+    speed = ft.get_float("speed_m_s", None, min=0.0, allow_none=True)
+    from_trim = ft.get_bool("start_from_trim", True)
+    ft.finish()
+    wing0 = load_wing(wing_path, overrides=overrides)
+    if aero and wing0.aero is None:
+        raise ConfigError(
+            str(path), "flight.aero", True, f"a wing with an [aero] table ({wing_path})"
+        )
+    flight_speed = speed if speed is not None else (wing0.aero.speed_m_s if wing0.aero else None)
+    gust = None
+    spanwise = SpanwiseDistribution("uniform")
+    gt = top.get_table("gust")
+    if gt is not None:
+        if not aero:
+            raise ConfigError(str(path), "gust", gt.data, "a gust needs [flight] aero = true")
+        gust = dict(gt.data)
+        spanwise = SpanwiseDistribution(gust.get("spanwise", "uniform"))
+        # validate now (the Dryden record is built per run with the run's seed)
+        _build_gust(gust, str(path), flight_speed, seed, duration)
+        gt._known.update(gt.data)
+    load = None
+    lt = top.get_table("load")
+    if lt is not None:
+        table = {"type": "tip_force", **lt.data}
+        load = gust_from_dict(table, file=str(path), field="load", speed_m_s=flight_speed)
+        lt._known.update(lt.data)
+    dt = top.get_table("design") or Table({}, str(path), "design")
+    nb = dt.get_int("bending_modes", wing0.model.bending_modes, min=0, max=60)
+    nt = dt.get_int("torsion_modes", wing0.model.torsion_modes, min=0, max=60)
+    design_aero = dt.get_bool("aero", aero)
+    dt.finish()
+    ot = top.get_table("outputs") or Table({}, str(path), "outputs")
+    sample = ot.get_float("sample_period_s", None, min=0.0, min_exclusive=True, allow_none=True)
+    frame = ot.get_float("frame_period_s", 0.02, min=0.0, min_exclusive=True)
+    rerun = ot.get_bool("rerun", True)
+    plots = ot.get_bool("plots", True)
+    ot.finish()
+    variants = tuple(_read_variant(t) for t in top.get_table_list("variants"))
+    if not variants:
+        raise top.error("variants", None, "at least one [[variants]] table")
+    names = [v.name for v in variants]
+    dup = {n for n in names if names.count(n) > 1}
+    if dup:
+        raise top.error("variants", sorted(dup), "unique variant names")
+    top.finish()
+    return Scenario(
+        name=name,
+        description=description,
+        source=path,
+        wing_path=wing_path,
+        wing_overrides=overrides,
+        duration_s=duration,
+        seed=seed,
+        segments=segments,
+        integrator=integrator,
+        timestep_s=timestep,
+        aero=aero,
+        speed_m_s=flight_speed,
+        start_from_trim=from_trim,
+        gust=gust,
+        spanwise=spanwise,
+        load=load,
+        design_bending_modes=nb,
+        design_torsion_modes=nt,
+        design_with_aero=design_aero,
+        sample_period_s=sample,
+        frame_period_s=frame,
+        rerun=rerun,
+        plots=plots,
+        variants=variants,
+    )
+
+
+def _build_gust(gust: dict[str, Any], file: str, speed: float | None, seed: int, duration: float):
+    table = {k: v for k, v in gust.items()}
+    if table.get("type") == "dryden_vertical":
+        table.setdefault("seed", seed)
+        table.setdefault("duration_s", duration)
+    return gust_from_dict(table, file=file, field="gust", speed_m_s=speed)
+
+
+def build_gust(scenario: Scenario, seed: int | None = None):
+    """The scenario's gust field for a run (Dryden records use the run's seed)."""
+    if scenario.gust is None:
+        return None
+    s = scenario.seed if seed is None else seed
+    gust = dict(scenario.gust)
+    if gust.get("type") == "dryden_vertical":
+        gust["seed"] = s
+    return _build_gust(gust, str(scenario.source), scenario.speed_m_s, s, scenario.duration_s)
+
+
+def _read_variant(t: Table) -> Variant:
+    name = t.get_str("name")
+    if not name or "/" in name:
+        raise t.error("name", name, "a non-empty name without '/'")
+    overrides = _plain_table(t, "wing_overrides")
+    kind = t.get_str("controller", "none", choices=CONTROLLER_KINDS)
+    period = t.get_float("period_s", 0.01, min=0.0, min_exclusive=True)
+    psi = 0.0
+    rtol = None
+    lqr = ppf = None
+    if "piezo_damping" in kind:
+        psi = t.get_float("psi", min=0.0, min_exclusive=True)
+        rtol = t.get_float("pinv_rtol", None, min=0.0, max=1.0, max_exclusive=True, allow_none=True)
+    rate_gain = 0.0
+    if kind == "rate_feedback":
+        rate_gain = t.get_float("gain_v_s_per_rad", min=0.0, min_exclusive=True)
+    if kind.startswith("lqr"):
+        lt = t.get_table("lqr", required=True)
+        lqr = LQRSettings(
+            tip_w_m=lt.get_positive("tip_w_m"),
+            tip_theta_rad=lt.get_positive("tip_theta_rad"),
+            voltage_v=lt.get_positive("voltage_v"),
+            modal_rate_weight=lt.get_float("modal_rate_weight", 0.0, min=0.0),
+            estimator=lt.get_str(
+                "estimator", "modal_filter", choices=("modal_filter", "kalman", "full_state")
+            ),
+            process_noise=lt.get_float("process_noise", 1.0, min=0.0, min_exclusive=True),
+            sensor_noise=lt.get_float("sensor_noise", 1e-8, min=0.0, min_exclusive=True),
+        )
+        lt.finish()
+    if kind == "ppf":
+        pt = t.get_table("ppf", required=True)
+        modes = pt.get_float_list("target_modes", min=0)
+        gains = pt.get_float_list("gain_fractions", min=0)
+        if len(modes) != len(gains) or not modes or max(gains) >= 1.0:
+            raise pt.error(
+                "gain_fractions",
+                gains,
+                f"one fraction in [0, 1) of the "
+                f"single-mode stability limit per target mode ({len(modes)})",
+            )
+        ppf = PPFSettings(
+            tuple(int(m) for m in modes),
+            tuple(gains),
+            pt.get_float("zeta_f", 0.3, min=0.0, min_exclusive=True),
+        )
+        pt.finish()
+    t.finish()
+    return Variant(
+        name, overrides, ControllerSettings(kind, period, psi, rtol, rate_gain, lqr, ppf)
+    )
+
+
+def _plain_table(t: Table, key: str) -> dict[str, Any]:
+    sub = t.get_table(key)
+    return {} if sub is None else dict(sub.data)
