@@ -8,16 +8,17 @@ This package depends on numpy, scipy and python-control only (never on ``avc_mj`
 ``mujoco``), so it defines its own exceptions. Both subclass :class:`ValueError` and carry
 ``file``, ``field``, ``value`` and ``allowed`` like ``avc_mj.core.errors.ConfigError`` does.
 
-Plant convention (see :func:`parse_modal_plant`): a continuous-time ``StateSpace`` with
-states ``q[0]..q[n-1], qdot[0]..qdot[n-1]`` in that order, inputs ``V[0]..V[np-1]`` plus
-disturbance inputs (any other name, e.g. ``F_tip``, ``T_tip``), and named outputs among
-which ``tip_w``, ``tip_theta`` and the patch sensors ``s[0]..s[np-1]``.
+Plant convention (see :func:`parse_modal_plant`; names from :mod:`.signals`): a
+continuous-time ``StateSpace`` whose states include ``q[0]..q[n-1]`` and
+``qdot[0]..qdot[n-1]`` (selected by name, anywhere; other states such as lag states are
+allowed), inputs ``V[0]..V[np-1]`` plus disturbance inputs (any other name, e.g. ``F_tip``,
+``T_tip``), and named outputs among which ``tip_w``, ``tip_theta`` and the patch sensors
+``s[0]..s[np-1]``.
 """
 
 from __future__ import annotations
 
 import math
-import re
 from abc import ABC, abstractmethod
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -26,6 +27,8 @@ from typing import Protocol, runtime_checkable
 import control
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+
+from . import signals
 
 ARGUMENTS = "<arguments>"
 """``file`` value of errors raised for function arguments (not for a config file)."""
@@ -298,21 +301,12 @@ def get_signal(
     return y
 
 
-_INDEXED = re.compile(r"^(?P<name>[A-Za-z_]\w*)\[(?P<idx>\d+)\]$")
-
-
 def _indexed(labels: list[str], name: str) -> list[int]:
     """Positions of ``name[0], name[1], ...`` in ``labels`` (in index order)."""
-    found: dict[int, int] = {}
-    for pos, label in enumerate(labels):
-        m = _INDEXED.match(label)
-        if m and m.group("name") == name:
-            found[int(m.group("idx"))] = pos
-    if sorted(found) != list(range(len(found))):
-        raise ControllerDesignError(
-            "plant signals", sorted(found), f"contiguous {name}[0]..{name}[k-1]"
-        )
-    return [found[i] for i in range(len(found))]
+    try:
+        return signals.positions(labels, name)
+    except signals.SignalNameError as exc:
+        raise ControllerDesignError("plant signals", exc.value, exc.allowed) from exc
 
 
 @dataclass(frozen=True)
@@ -321,11 +315,13 @@ class ModalPlant:
 
     Attributes
     ----------
-    A : ndarray (2n, 2n)
-        State matrix, states ``[q; qdot]``.
-    B_v : ndarray (2n, np)
+    A : ndarray (nx, nx)
+        State matrix, states reordered to ``[q; qdot; extra]``: the n modal coordinates,
+        their n rates, then any other states of the plant (lag states, rigid-body states...)
+        in plant order, named in ``extra_state_names``.
+    B_v : ndarray (nx, np)
         Columns of the patch-voltage inputs ``V[*]`` (in index order).
-    B_d : ndarray (2n, nd)
+    B_d : ndarray (nx, nd)
         Columns of the other (disturbance) inputs, named in ``disturbance_names``.
     C, D : ndarray
         Full output matrices (all inputs), rows named in ``output_names``.
@@ -341,11 +337,23 @@ class ModalPlant:
     disturbance_names: list[str]
     output_names: list[str]
     sensor_rows: list[int] = field(default_factory=list)
+    n_modes: int = 0
+    state_order: list[int] = field(default_factory=list)
+    extra_state_names: list[str] = field(default_factory=list)
 
     @property
-    def n_modes(self) -> int:
-        """Number of modal coordinates n."""
-        return self.A.shape[0] // 2
+    def q_rows(self) -> slice:
+        """Rows/columns of the modal coordinates q in the reordered state."""
+        return slice(0, self.n_modes)
+
+    @property
+    def qdot_rows(self) -> slice:
+        """Rows/columns of the modal rates qdot in the reordered state."""
+        return slice(self.n_modes, 2 * self.n_modes)
+
+    @property
+    def n_states(self) -> int:
+        return self.A.shape[0]
 
     @property
     def n_patches(self) -> int:
@@ -375,41 +383,52 @@ def parse_modal_plant(plant: control.StateSpace) -> ModalPlant:
     Parameters
     ----------
     plant : control.StateSpace
-        Continuous-time, states exactly ``q[0..n-1], qdot[0..n-1]``, inputs including
+        Continuous-time, with states ``q[0..n-1]`` and ``qdot[0..n-1]`` (anywhere, selected
+        by name; other states are allowed and kept after them), inputs including
         ``V[0..np-1]``.
 
     Returns
     -------
     ModalPlant
+        Matrices with the states reordered to ``[q; qdot; extra]`` (``state_order`` holds
+        the plant positions in that order).
     """
     if not isinstance(plant, control.StateSpace):
         raise ControllerDesignError("plant", type(plant).__name__, "a control.StateSpace")
     if not plant.isctime(strict=True):
         raise ControllerDesignError("plant.dt", plant.dt, "0 (a continuous-time plant)")
     states = list(plant.state_labels)
-    n = len(states) // 2
-    expected = [f"q[{i}]" for i in range(n)] + [f"qdot[{i}]" for i in range(n)]
-    if n == 0 or states != expected:
-        raise ControllerDesignError("plant states", states, f"exactly {expected or 'q, qdot'}")
+    q_pos = _indexed(states, signals.MODAL_POSITION)
+    qd_pos = _indexed(states, signals.MODAL_RATE)
+    if not q_pos or len(q_pos) != len(qd_pos):
+        raise ControllerDesignError(
+            "plant states", states, "modal states q[0..n-1] and qdot[0..n-1] (n >= 1)"
+        )
+    modal = set(q_pos) | set(qd_pos)
+    extra = [i for i in range(len(states)) if i not in modal]
+    order = q_pos + qd_pos + extra
     inputs = list(plant.input_labels)
-    v_cols = _indexed(inputs, "V")
+    v_cols = _indexed(inputs, signals.VOLTAGE)
     if not v_cols:
         raise ControllerDesignError("plant inputs", inputs, "voltage inputs V[0]..V[np-1]")
     d_cols = [i for i in range(len(inputs)) if i not in v_cols]
     outputs = list(plant.output_labels)
-    A = np.asarray(plant.A, dtype=float)
-    B = np.asarray(plant.B, dtype=float)
+    A = np.asarray(plant.A, dtype=float)[np.ix_(order, order)]
+    B = np.asarray(plant.B, dtype=float)[order, :]
     return ModalPlant(
         A=A,
         B_v=B[:, v_cols],
         B_d=B[:, d_cols],
-        C=np.asarray(plant.C, dtype=float),
+        C=np.asarray(plant.C, dtype=float)[:, order],
         D=np.asarray(plant.D, dtype=float),
         v_columns=v_cols,
         disturbance_columns=d_cols,
         disturbance_names=[inputs[i] for i in d_cols],
         output_names=outputs,
-        sensor_rows=_indexed(outputs, "s"),
+        sensor_rows=_indexed(outputs, signals.SENSOR),
+        n_modes=len(q_pos),
+        state_order=order,
+        extra_state_names=[states[i] for i in extra],
     )
 
 

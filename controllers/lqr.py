@@ -123,12 +123,12 @@ def lqr_weighting(
     d_zs = np.diag(scales) @ d_z
     q = c_zs.T @ c_zs
     if rate_w > 0.0:
-        omega_sq = -np.diag(parts.A[n:, :n])
+        omega_sq = -np.diag(parts.A[parts.qdot_rows, parts.q_rows])
         if np.any(omega_sq <= 0.0):
             raise ControllerDesignError(
                 "plant.A", omega_sq.tolist(), "-A[qdot_i, q_i] > 0 for every mode (stiffness)"
             )
-        q[n:, n:] += rate_w * np.linalg.norm(q, 2) * np.diag(1.0 / omega_sq)
+        q[n : 2 * n, n : 2 * n] += rate_w * np.linalg.norm(q, 2) * np.diag(1.0 / omega_sq)
     else:
         bad = _undetectable_modes(parts.A, c_zs, tol=np.sqrt(np.finfo(float).eps))
         if bad:
@@ -147,8 +147,9 @@ class LQR(SampledController):
 
     Attributes
     ----------
-    K : ndarray (np, 2n)
-        Gain, columns in plant state order ``[q; qdot]``.
+    K : ndarray (np, nx)
+        Gain, columns in the order ``[q; qdot; extra]`` of
+        :func:`~avc_mj.controllers.base.parse_modal_plant`.
     Q, R, N : ndarray
         Cost matrices used.
     open_loop_eigs, closed_loop_eigs : ndarray
@@ -169,9 +170,10 @@ class LQR(SampledController):
         v_max_v: ArrayLike,
         estimator: StateSource,
         kalman: KalmanEstimator | None = None,
+        n_modes: int | None = None,
     ) -> None:
         self.K = np.asarray(K, dtype=float)
-        self.n_modes = self.K.shape[1] // 2
+        self.n_modes = self.K.shape[1] // 2 if n_modes is None else int(n_modes)
         self.estimator = estimator
         self.kalman = kalman
         empty = np.empty((0, 0))
@@ -242,6 +244,13 @@ class LQR(SampledController):
             source = "kalman"
         elif estimator in ("full_state", "modal_filter"):
             source = estimator
+            if parts.extra_state_names:
+                raise ControllerDesignError(
+                    "estimator",
+                    estimator,
+                    "'kalman': the plant has states that q/qdot measurements do not give "
+                    f"({parts.extra_state_names[:4]}...)",
+                )
         else:
             raise ControllerDesignError(
                 "estimator", estimator, "'full_state', 'modal_filter', 'kalman' or a Kalman"
@@ -249,7 +258,14 @@ class LQR(SampledController):
         gain = np.asarray(gain)
         a_d, b_d = zoh(parts.A, parts.B_v, period)
         rho = check_sampled_loop(a_d - b_d @ gain, period, "LQR")
-        ctrl = cls(gain, period_s=period, v_max_v=v_max_v, estimator=source, kalman=kalman)
+        ctrl = cls(
+            gain,
+            period_s=period,
+            v_max_v=v_max_v,
+            estimator=source,
+            kalman=kalman,
+            n_modes=parts.n_modes,
+        )
         ctrl.Q, ctrl.R, ctrl.N = q, r, n_cross
         ctrl.open_loop_eigs = np.linalg.eigvals(parts.A)
         ctrl.closed_loop_eigs = np.asarray(cl_eigs)

@@ -221,13 +221,13 @@ class PiezoDamping(SampledController):
         parts = parse_modal_plant(plant)
         n = parts.n_modes
         m = np.eye(n) if mass_matrix is None else _matrix(mass_matrix, (n, n), "mass_matrix")
-        eu = m @ parts.B_v[n:, :]
-        if np.any(parts.B_v[:n, :] != 0.0):
+        eu = m @ parts.B_v[parts.qdot_rows, :]
+        if np.any(parts.B_v[parts.q_rows, :] != 0.0):
             raise ControllerDesignError(
                 "plant.B", "nonzero q rows in V columns", "voltages acting on qdot rows only"
             )
         if damping_matrix is None:
-            damping = m @ (-parts.A[n:, n:])
+            damping = m @ (-parts.A[parts.qdot_rows, parts.qdot_rows])
         else:
             damping = _matrix(damping_matrix, (n, n), "damping_matrix")
         ctrl = cls(
@@ -240,15 +240,21 @@ class PiezoDamping(SampledController):
             sensor_to_mode=sensor_to_mode,
             pinv_rtol=pinv_rtol,
         )
-        feedback = np.hstack([np.zeros((ctrl.n_patches, n)), ctrl.gain])
+        feedback = ctrl._state_feedback(parts.n_states)
         check_continuous_loop(parts.A - parts.B_v @ feedback, "psi", ctrl.psi, "piezo-damping")
         ctrl._check_sampled(parts.A, parts.B_v)
         return ctrl
 
-    def _check_sampled(self, a: NDArray, b_v: NDArray) -> None:
+    def _state_feedback(self, n_states: int) -> NDArray[np.float64]:
+        """The gain as state feedback on ``[q; qdot; extra]`` (zero on q and extra states)."""
         n = self.eu.shape[0]
+        feedback = np.zeros((self.n_patches, n_states))
+        feedback[:, n : 2 * n] = self.gain
+        return feedback
+
+    def _check_sampled(self, a: NDArray, b_v: NDArray) -> None:
         a_d, b_d = zoh(a, b_v, self.period_s)
-        feedback = np.hstack([np.zeros((self.n_patches, n)), self.gain])
+        feedback = self._state_feedback(a.shape[0])
         self.sampled_spectral_radius = check_sampled_loop(
             a_d - b_d @ feedback, self.period_s, "piezo-damping"
         )

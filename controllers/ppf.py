@@ -172,7 +172,7 @@ class PPF(SampledController):
         if max(targets) >= n:
             raise ControllerDesignError("target_modes", targets, f"distinct indices in [0, {n})")
         m = len(targets)
-        omega_sq = np.array([-parts.A[n + i, i] for i in targets])
+        omega_sq = np.array([-parts.A[n + i, i] for i in targets])  # -A[qdot_i, q_i]
         if np.any(omega_sq <= 0.0):
             raise ControllerDesignError(
                 "plant.A", omega_sq.tolist(), "-A[qdot_i, q_i] > 0 for every targeted mode"
@@ -192,7 +192,7 @@ class PPF(SampledController):
             raise ControllerDesignError(
                 "sensor_to_mode", t_map.shape, f"a finite ({n}, {c_s.shape[0]}) matrix"
             )
-        b_acc = parts.B_v[n:, :]
+        b_acc = parts.B_v[parts.qdot_rows, :]
         if g_map is None:
             gm = scipy.linalg.pinv(b_acc)[:, targets]
         else:

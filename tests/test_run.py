@@ -125,7 +125,7 @@ def test_no_server_no_viewer_started(tmp_path, monkeypatch):
 def test_ctrl_c_keeps_what_was_recorded(tmp_path, monkeypatch):
     """A KeyboardInterrupt mid-run (here raised by the controller at t = 0.5 s) ends the run
     with status 'interrupted'; the files are still written whole and say how it ended."""
-    import avc_mj.runs.scenario_run as run_mod
+    import avc_mj.runs.case as run_mod
 
     class Interrupting:
         period_s = 0.005

@@ -21,18 +21,44 @@ from avc_mj.core.errors import ConfigError
 MISSING: Any = object()
 
 
-def load_toml(path: str | Path) -> dict[str, Any]:
-    """Parse a TOML file, turning read and syntax errors into :class:`ConfigError`."""
+#: Largest config file read, bytes: a wing or scenario file is a few kB; this refuses a
+#: device such as /dev/zero or a mistaken data file before it fills the memory.
+MAX_FILE_BYTES = 4 * 1024 * 1024
+
+
+def read_text(path: str | Path) -> str:
+    """The text of a config file: a regular UTF-8 file of at most :data:`MAX_FILE_BYTES`."""
     path = Path(path)
     try:
+        if not path.exists():
+            raise ConfigError(str(path), "<file>", None, "the file does not exist")
+        if not path.is_file():
+            raise ConfigError(str(path), "<file>", None, "a regular file (not a folder or device)")
         with path.open("rb") as fh:
-            return tomllib.load(fh)
-    except FileNotFoundError:
-        raise ConfigError(str(path), "<file>", None, "the file does not exist") from None
+            raw = fh.read(MAX_FILE_BYTES + 1)
+    except OSError as exc:
+        raise ConfigError(str(path), "<file>", None, f"a readable file ({exc})") from None
+    if len(raw) > MAX_FILE_BYTES:
+        raise ConfigError(str(path), "<file>", None, f"a file of at most {MAX_FILE_BYTES} bytes")
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ConfigError(str(path), "<file>", None, f"a UTF-8 text file ({exc})") from None
+
+
+def parse_toml(text: str, path: str | Path) -> dict[str, Any]:
+    """Parse TOML text read from ``path``, turning syntax errors into :class:`ConfigError`."""
+    try:
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(str(path), "<file>", None, f"valid TOML ({exc})") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(str(path), "<file>", None, f"a readable UTF-8 file ({exc})") from None
+    except RecursionError:
+        raise ConfigError(str(path), "<file>", None, "TOML without absurdly deep nesting") from None
+
+
+def load_toml(path: str | Path) -> dict[str, Any]:
+    """Read and parse a TOML config file (see :func:`read_text`, :func:`parse_toml`)."""
+    return parse_toml(read_text(path), path)
 
 
 class Table:

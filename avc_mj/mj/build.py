@@ -30,6 +30,7 @@ import mujoco
 import numpy as np
 
 from avc_mj.config.wing import WingConfig, load_wing
+from avc_mj.controllers import signals as sig
 from avc_mj.core.errors import ArgumentError, ConfigError
 from avc_mj.data import mjcf_dir, wings_dir
 from avc_mj.physics.piezo import cell_coverage
@@ -515,7 +516,8 @@ def wing_model_in(
     def act(name: str) -> int:
         return find(mujoco.mjtObj.mjOBJ_ACTUATOR, name)
 
-    outs = ["tip_w", "tip_theta", "root_M", "root_T"] + [f"s[{k}]" for k in range(n_patch)]
+    outs = [sig.TIP_W, sig.TIP_THETA, sig.ROOT_MOMENT, sig.ROOT_TORQUE]
+    outs += sig.family(sig.SENSOR, n_patch)
     out_adr = [sens("tip_w") + 2, sens("tip_theta"), sens("root_M"), sens("root_T")]
     out_adr += [sens(f"s{k + 1}") for k in range(n_patch)]
     lag = bool(len(parts.k_lag))

@@ -27,6 +27,7 @@ import mujoco
 import numpy as np
 import scipy.linalg
 
+from avc_mj.controllers import signals as sig
 from avc_mj.core.errors import ArgumentError
 from avc_mj.mj.build import WingModel
 from avc_mj.mj.integrator import MJ_INTEGRATORS, stiffness_and_mass, temporary_options
@@ -111,7 +112,7 @@ def linearize(
     rows = wm.output_sensor_adr
     joints = wm.joint_names
     n_patch = len(wm.patch_actuator_ids)
-    inputs = [f"V[{k}]" for k in range(n_patch)] + ["F_tip", "T_tip"]
+    inputs = sig.family(sig.VOLTAGE, n_patch) + [sig.TIP_FORCE, sig.TIP_TORQUE]
     order = list(wm.patch_actuator_ids) + [wm.tip_force_actuator_id, wm.tip_torque_actuator_id]
     dof_of = [m.jnt_dofadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, j)] for j in joints]
     states = np.concatenate([dof_of, nv + np.asarray(dof_of)])
@@ -120,7 +121,8 @@ def linearize(
         Bc[np.ix_(states, order)],
         Cd[np.ix_(rows, states)],
         Dd[np.ix_(rows, order)],
-        states=[f"qpos[{j}]" for j in joints] + [f"qvel[{j}]" for j in joints],
+        states=[sig.indexed(sig.JOINT_POSITION, j) for j in joints]
+        + [sig.indexed(sig.JOINT_VELOCITY, j) for j in joints],
         inputs=inputs,
         outputs=list(wm.output_names),
         name=f"{wm.wing.name}_mujoco",

@@ -21,6 +21,7 @@ import mujoco
 import numpy as np
 
 from avc_mj.config.aero import AeroParams
+from avc_mj.controllers import signals as sig
 from avc_mj.core.errors import SimulationDiverged
 from avc_mj.core.record import Geometry, Record, record_signals
 from avc_mj.mj.aero_callback import AeroCallback, installed
@@ -193,9 +194,9 @@ def simulate(
         measure = measurement if measurement is not None else SensorMeasurement(wm, qpos0)
     frames = _Frames(wm)
     out_idx = {n: i for i, n in enumerate(wm.output_names)}
-    i_w, i_th = out_idx["tip_w"], out_idx["tip_theta"]
-    i_m, i_t = out_idx["root_M"], out_idx["root_T"]
-    s_idx = [out_idx[f"s[{k}]"] for k in range(n_patch)]
+    i_w, i_th = out_idx[sig.TIP_W], out_idx[sig.TIP_THETA]
+    i_m, i_t = out_idx[sig.ROOT_MOMENT], out_idx[sig.ROOT_TORQUE]
+    s_idx = [out_idx[name] for name in sig.family(sig.SENSOR, n_patch)]
     patch_act = np.asarray(wm.patch_actuator_ids, dtype=int)
     gust_fn = None if gust is None else (lambda t: float(gust.velocity_m_s(t)))
     cb = AeroCallback(wm, aero, gust=gust_fn, spanwise=spanwise) if aero is not None else None

@@ -21,9 +21,13 @@ import numpy as np
 import scipy.linalg
 
 from avc_mj.config.wing import WingConfig
+from avc_mj.controllers import signals as sig
 from avc_mj.physics.piezo import PatchActions
 from avc_mj.physics.sections import WingSections
 from avc_mj.physics.shapes import bending_shape, torsion_shape
+
+#: The scalar outputs of every wing model, before the patch sensors s[k].
+WING_OUTPUTS = [sig.TIP_W, sig.TIP_THETA, sig.ROOT_MOMENT, sig.ROOT_TORQUE]
 
 
 @dataclass
@@ -207,10 +211,9 @@ class ModalModel:
             B,
             C,
             Dm,
-            states=[f"q[{i}]" for i in range(n)] + [f"qdot[{i}]" for i in range(n)],
-            inputs=[f"V[{k}]" for k in range(self.n_patches)] + ["F_tip", "T_tip"],
-            outputs=["tip_w", "tip_theta", "root_M", "root_T"]
-            + [f"s[{k}]" for k in range(self.n_patches)],
+            states=sig.family(sig.MODAL_POSITION, n) + sig.family(sig.MODAL_RATE, n),
+            inputs=sig.family(sig.VOLTAGE, self.n_patches) + [sig.TIP_FORCE, sig.TIP_TORQUE],
+            outputs=WING_OUTPUTS + sig.family(sig.SENSOR, self.n_patches),
             name=name or f"{self.wing.name}_modal",
         )
 

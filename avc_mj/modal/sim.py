@@ -15,6 +15,7 @@ from collections.abc import Callable
 import control
 import numpy as np
 
+from avc_mj.controllers import signals as sig
 from avc_mj.core.record import Record, record_signals
 from avc_mj.physics.gusts import GustField, TipForceHistory
 
@@ -42,15 +43,23 @@ def simulate_state_space(
     """
     inputs = list(ss.input_labels)
     outputs = list(ss.output_labels)
-    n = ss.nstates // 2
-    v_cols = [i for i, s in enumerate(inputs) if s.startswith("V[")]
-    i_f, i_t = inputs.index("F_tip"), inputs.index("T_tip")
-    i_g = inputs.index("w_gust") if "w_gust" in inputs else None
-    s_rows = [i for i, s in enumerate(outputs) if s.startswith("s[")]
-    o = {k: outputs.index(k) for k in ("tip_w", "tip_theta", "root_M", "root_T")}
+    states = list(ss.state_labels)
+    q_pos = sig.positions(states, sig.MODAL_POSITION, required=True)
+    qd_pos = sig.positions(states, sig.MODAL_RATE, required=True)
+    v_cols = sig.positions(inputs, sig.VOLTAGE)
+    i_f, i_t = sig.select(inputs, [sig.TIP_FORCE, sig.TIP_TORQUE])
+    i_g = inputs.index(sig.GUST) if sig.GUST in inputs else None
+    s_rows = sig.positions(outputs, sig.SENSOR)
+    o = dict(
+        zip(
+            ("tip_w", "tip_theta", "root_M", "root_T"),
+            sig.select(outputs, [sig.TIP_W, sig.TIP_THETA, sig.ROOT_MOMENT, sig.ROOT_TORQUE]),
+            strict=True,
+        )
+    )
     sysd = control.c2d(ss, dt_s, method="zoh")
     Ad, Bd, C = np.asarray(sysd.A), np.asarray(sysd.B), np.asarray(ss.C)
-    Cs_pos = C[s_rows, :n] if s_rows else np.zeros((0, n))
+    Cs_pos = C[np.ix_(s_rows, q_pos)] if s_rows else np.zeros((0, len(q_pos)))
     n_steps = int(math.ceil(duration_s / dt_s - 1e-9))
     ctrl_every = 1
     if controller is not None:
@@ -61,11 +70,11 @@ def simulate_state_space(
                 f"controller period {controller.period_s} s is not a multiple of dt {dt_s} s"
             )
     n_patch = len(v_cols)
-    signals = record_signals(n_patch)
+    record_widths = record_signals(n_patch)
     meta = {"timestep_s": dt_s, "integrator": "exact zoh"}
     if v_max_v is not None and len(v_max_v):
         meta["v_max_v"] = float(np.max(v_max_v))
-    record = Record(name, n_steps + 1, signals, meta=meta)
+    record = Record(name, n_steps + 1, record_widths, meta=meta)
     x = np.zeros(ss.nstates) if x0 is None else np.asarray(x0, dtype=float).copy()
     u = np.zeros(len(inputs))
     volts = np.zeros(n_patch)
@@ -80,10 +89,10 @@ def simulate_state_space(
         if controller is not None and k % ctrl_every == 0:
             P = measurement_map
             meas = {
-                "q": x[:n].copy() if P is None else P @ x[:n],
-                "qdot": x[n:].copy() if P is None else P @ x[n:],
-                "sensor": Cs_pos @ x[:n],
-                "sensor_rate": Cs_pos @ x[n:],
+                "q": x[q_pos] if P is None else P @ x[q_pos],
+                "qdot": x[qd_pos] if P is None else P @ x[qd_pos],
+                "sensor": Cs_pos @ x[q_pos],
+                "sensor_rate": Cs_pos @ x[qd_pos],
             }
             volts = np.asarray(controller(t, meas), dtype=float)
             u[v_cols] = volts

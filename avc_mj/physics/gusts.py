@@ -22,6 +22,7 @@ import scipy.linalg
 import scipy.signal
 from numpy.typing import ArrayLike, NDArray
 
+from avc_mj.config.tomlcheck import Table
 from avc_mj.core.errors import ArgumentError, ConfigError
 
 FloatArray = NDArray[np.float64]
@@ -484,36 +485,28 @@ def gust_from_dict(
     ConfigError
         Missing, unknown (the nearest known key is named) or invalid keys.
     """
-    if not isinstance(d, dict):
-        raise ConfigError(file, field, d, "a table with a 'type' key")
-    kind = d.get("type")
-    if not isinstance(kind, str) or kind not in _GUST_TYPES:
-        hint = _nearest(kind, list(_GUST_TYPES)) if isinstance(kind, str) else ""
-        raise ConfigError(file, f"{field}.type", kind, f"one of {tuple(_GUST_TYPES)}{hint}")
+    t = Table(d, file, field)
+    kind = t.get_str("type", choices=tuple(_GUST_TYPES))
     cls, required, optional = _GUST_TYPES[kind]
-    known = required + optional
-    for key in d:
-        if key != "type" and key not in known:
-            hint = _nearest(str(key), list(known))
-            raise ConfigError(file, f"{field}.{key}", d[key], f"a key of '{kind}': {known}{hint}")
-    for key in required:
-        if key not in d:
-            raise ConfigError(file, f"{field}.{key}", None, f"required for type '{kind}'")
-    args = {k: v for k, v in d.items() if k != "type"}
-    for key, value in args.items():
+    for key in required + optional:  # unknown keys first: a misspelling gets a suggestion
+        t.has(key)
+    t.finish()
+    args: dict[str, Any] = {}
+    for key in required + optional:
+        if key not in required and not t.has(key):
+            continue
         if key == "spanwise":
-            if not isinstance(value, str):
-                raise ConfigError(file, f"{field}.{key}", value, f"one of {SPANWISE_KINDS}")
-        elif key != "seed":
-            _real(file, f"{field}.{key}", value)
+            args[key] = t.get_str(key, choices=SPANWISE_KINDS)
+        elif key == "seed":
+            args[key] = t.get_int(key, min=0)
+        else:
+            args[key] = t.get_float(key)
     if kind in _FLIGHT_TYPES:
         if "speed_m_s" in args and speed_m_s is not None and args["speed_m_s"] != speed_m_s:
-            raise ConfigError(
-                file, f"{field}.speed_m_s", args["speed_m_s"], f"the flight speed {speed_m_s}"
-            )
+            raise t.error("speed_m_s", args["speed_m_s"], f"the flight speed {speed_m_s}")
         if "speed_m_s" not in args:
             if speed_m_s is None:
-                raise ConfigError(file, f"{field}.speed_m_s", None, "the flight speed (m/s)")
+                raise t.error("speed_m_s", None, "the flight speed (m/s)")
             args["speed_m_s"] = speed_m_s
     try:
         if kind == "one_minus_cosine":

@@ -23,7 +23,7 @@ from avc_mj.core.errors import ConfigError
 from avc_mj.modal.model import ModalModel
 from avc_mj.runs.scenario import ControllerSettings
 from avc_mj.controllers import LQR, PPF, KalmanNoise, LQRWeights, PiezoDamping
-from avc_mj.controllers.base import ControllerError
+from avc_mj.controllers.base import ControllerError, parse_modal_plant
 from avc_mj.controllers.combine import Sum
 from avc_mj.controllers.rate_feedback import RateFeedback
 
@@ -103,14 +103,15 @@ def _ppf(settings: ControllerSettings, design: ModalModel, plant: control.StateS
     return PPF.design(plant, gains=gains, **common)
 
 
-def state_feedback_gain(controller: object, n_modes: int) -> np.ndarray | None:
-    """The (np, 2n) gain ``V = −F x`` of a static state-feedback law (LQR on the full or
+def state_feedback_gain(controller: object, n_states: int) -> np.ndarray | None:
+    """The (np, nx) gain ``V = −F x`` of a static state-feedback law on the plant state in
+    the ``[q; qdot; extra]`` order of :func:`parse_modal_plant` (LQR on the full or
     modal-filter state, piezo damping, their sum); None for dynamic laws (PPF, Kalman)."""
     if isinstance(controller, Sum):
-        parts = [state_feedback_gain(c, n_modes) for c in controller.members]
+        parts = [state_feedback_gain(c, n_states) for c in controller.members]
         return None if any(p is None for p in parts) else np.sum(parts, axis=0)
     if isinstance(controller, PiezoDamping) and controller.rate_source == "qdot":
-        return np.hstack([np.zeros_like(controller.gain), controller.gain])
+        return controller._state_feedback(n_states)
     if isinstance(controller, LQR) and controller.estimator != "kalman":
         return np.asarray(controller.K)
     return None
@@ -119,20 +120,18 @@ def state_feedback_gain(controller: object, n_modes: int) -> np.ndarray | None:
 def linear_eigenvalues(controller: object, plant: control.StateSpace) -> dict[str, list]:
     """Open- and closed-loop eigenvalues of the design model (continuous, no saturation,
     no sampling): the analogue of thesis Table 4.3."""
-    A = np.asarray(plant.A)
+    parts = parse_modal_plant(plant)
+    A = parts.A
     out = {"open_loop": _sorted(np.linalg.eigvals(A))}
-    n = A.shape[0] // 2
     if controller is None:
         return out
     if isinstance(controller, PPF):
         out["closed_loop"] = _sorted(controller.closed_loop_eigs)
         return out
-    F = state_feedback_gain(controller, n)
+    F = state_feedback_gain(controller, parts.n_states)
     if F is None:
         return out
-    v_cols = [i for i, s in enumerate(plant.input_labels) if s.startswith("V[")]
-    B = np.asarray(plant.B)[:, v_cols]
-    out["closed_loop"] = _sorted(np.linalg.eigvals(A - B @ F))
+    out["closed_loop"] = _sorted(np.linalg.eigvals(A - parts.B_v @ F))
     return out
 
 

@@ -12,10 +12,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from avc_mj.config.wing import WingConfig, load_wing, merge_tables
+from avc_mj.config.wing import WingConfig, merge_tables, wing_from_dict
 from avc_mj.core.errors import ConfigError
 from avc_mj.physics.gusts import SpanwiseDistribution, TipForceHistory, gust_from_dict
-from avc_mj.config.tomlcheck import Table, load_toml
+from avc_mj.config.tomlcheck import Table, parse_toml, read_text
 
 CONTROLLER_KINDS = ("none", "piezo_damping", "rate_feedback", "ppf", "lqr", "lqr+piezo_damping")
 
@@ -82,6 +82,12 @@ class Scenario:
     rerun: bool
     plots: bool
     variants: tuple[Variant, ...] = field(default_factory=tuple)
+    #: The wing file's parsed content and the texts of both files, read once at load time:
+    #: every variant and case is built from these, so editing a file during a run changes
+    #: nothing, and a run folder can embed exactly what ran.
+    wing_data: dict[str, Any] = field(default_factory=dict)
+    scenario_text: str = ""
+    wing_text: str = ""
 
     def wing_for(self, variant: Variant) -> WingConfig:
         """The validated wing of a variant (scenario and variant overrides applied)."""
@@ -98,7 +104,7 @@ class Scenario:
         if self.aero and self.speed_m_s is not None:
             over = merge_tables(over, {"aero": {"speed_m_s": self.speed_m_s}})
         try:
-            return load_wing(self.wing_path, overrides=over)
+            return wing_from_dict(merge_tables(self.wing_data, over), source=str(self.wing_path))
         except ConfigError as exc:
             raise ConfigError(
                 str(self.source),
@@ -111,7 +117,8 @@ class Scenario:
 def load_scenario(path: str | Path) -> Scenario:
     """Read and validate a scenario file."""
     path = Path(path)
-    top = Table(load_toml(path), str(path))
+    scenario_text = read_text(path)
+    top = Table(parse_toml(scenario_text, path), str(path))
     name = top.get_str("name")
     description = top.get_str("description", "")
     wing_rel = top.get_str("wing")
@@ -135,7 +142,9 @@ def load_scenario(path: str | Path) -> Scenario:
     speed = ft.get_float("speed_m_s", None, min=0.0, allow_none=True)
     from_trim = ft.get_bool("start_from_trim", True)
     ft.finish()
-    wing0 = load_wing(wing_path, overrides=overrides)
+    wing_text = read_text(wing_path)
+    wing_data = parse_toml(wing_text, wing_path)
+    wing0 = wing_from_dict(merge_tables(wing_data, overrides), source=str(wing_path))
     if aero and wing0.aero is None:
         raise ConfigError(
             str(path), "flight.aero", True, f"a wing with an [aero] table ({wing_path})"
@@ -202,6 +211,9 @@ def load_scenario(path: str | Path) -> Scenario:
         rerun=rerun,
         plots=plots,
         variants=variants,
+        wing_data=wing_data,
+        scenario_text=scenario_text,
+        wing_text=wing_text,
     )
 
 

@@ -26,7 +26,8 @@ from avc_mj.modal.model import ModalModel
 from avc_mj.modal.aero import aeroelastic_state_space
 from avc_mj.core.files import atomic_write_json, save_records_npz
 from avc_mj.core.record import Record
-from avc_mj.runs.scenario import Scenario, build_gust
+from avc_mj.runs.case import Case, run_case
+from avc_mj.runs.scenario import Scenario
 from avc_mj.bridge.modal_filter import ModalMeasurement
 from avc_mj.mj.sim import SimOptions, simulate
 from avc_mj.mj.trim import static_equilibrium
@@ -70,69 +71,19 @@ def run_scenario(
     rerun: bool | None = None,
     progress: bool = True,
 ) -> RunResult:
-    """Run every variant, then write the outputs (also after a divergence or Ctrl-C)."""
+    """Run every variant (one :func:`~avc_mj.runs.case.run_case` each), then write the
+    outputs (also after a divergence or Ctrl-C)."""
     out_dir.mkdir(parents=True, exist_ok=True)
     result = RunResult(scenario, out_dir)
     seed = scenario.seed if seed is None else seed
-    gust = build_gust(scenario, seed)
-    t_free = _free_decay_start(scenario, gust)
-    models: dict[str, Any] = {}
     metrics: dict[str, Any] = {}
     try:
         for variant in scenario.variants:
-            wing = scenario.wing_for(variant)
-            key = repr(sorted(variant.wing_overrides.items()))
-            if key not in models:
-                models[key] = build_wing(wing)
-            wm = models[key]
-            design = ModalModel(wing, scenario.design_bending_modes, scenario.design_torsion_modes)
-            aero = wing.aero if scenario.aero else None
-            if aero is not None and scenario.design_with_aero:
-                plant = aeroelastic_state_space(design, aero, scenario.spanwise)
-            else:
-                plant = design.state_space()
-            controller = make_controller(
-                variant.controller,
-                design,
-                plant,
-                file=str(scenario.source),
-                field=f"variants[{variant.name}]",
-            )
-            options = SimOptions(
-                scenario.duration_s,
-                sample_period_s=scenario.sample_period_s,
-                frame_period_s=scenario.frame_period_s,
-            )
-            qpos0 = None
-            if aero is not None and scenario.start_from_trim:
-                cb = AeroCallback(wm, aero)
-                if np.any(cb.coef[[0, 5, 10]] != 0.0):  # a steady load: start at trim
-                    qpos0 = static_equilibrium(cb)
-            rec = simulate(
-                wm,
-                options,
-                name=variant.name,
-                qpos0=qpos0,
-                controller=controller,
-                measurement=ModalMeasurement(wm, design, qpos0) if controller is not None else None,
-                aero=aero,
-                gust=gust,
-                spanwise=scenario.spanwise,
-                tip_load=scenario.load,
-                progress=_Progress(variant.name, progress),
-            )
-            rec.meta.update(
-                controller=variant.controller.kind,
-                clipped_calls=getattr(getattr(controller, "last_clip", None), "clipped_calls", 0),
-                v_max_v=float(np.max(design.v_max_v)) if design.n_patches else 0.0,
-            )
-            result.records.append(rec)
-            metrics[variant.name] = variant_metrics(rec, design, scenario, t_free)
-            metrics[variant.name]["linear_eigenvalues"] = {
-                k: [[z.real, z.imag] for z in v]
-                for k, v in linear_eigenvalues(controller, plant).items()
-            }
-            if rec.status == "interrupted":
+            case = Case(scenario, variant.name, seed)
+            done = run_case(case, progress=_Progress(variant.name, progress))
+            result.records.append(done.record)
+            metrics[variant.name] = done.metrics
+            if done.record.status == "interrupted":
                 break
     except KeyboardInterrupt:
         for rec in result.records:
@@ -142,74 +93,6 @@ def run_scenario(
         result.summary = summary_dict(scenario, seed, result.records, metrics)
         result.files = write_outputs(result, rerun=scenario.rerun if rerun is None else rerun)
     return result
-
-
-def _free_decay_start(scenario: Scenario, gust: object | None) -> float:
-    """When the structure is free: after the tip load's release or the discrete gust."""
-    t = 0.0
-    if scenario.load is not None:
-        t = max(t, scenario.load.hold_s + getattr(scenario.load, "ramp_s", 0.0))
-    gust_end = getattr(gust, "duration_s", None)
-    if (
-        isinstance(gust_end, float)
-        and scenario.gust
-        and scenario.gust.get("type") != "dryden_vertical"
-    ):
-        start = float(scenario.gust.get("start_m", 0.0)) / max(scenario.speed_m_s or 1.0, 1e-9)
-        t = max(t, start + gust_end)
-    return t
-
-
-def variant_metrics(
-    rec: Record, design: ModalModel, scenario: Scenario, free_decay_start_s: float
-) -> dict[str, Any]:
-    """Peaks, RMS, settling, voltages and identified damping of one record."""
-    t = rec.t_s
-    out: dict[str, Any] = {"status": rec.status, "status_detail": rec.status_detail}
-    if len(t) < 3:
-        return out
-    t0 = free_decay_start_s
-    decayed = t0 < t[-1]  # a stopped run may end before the free decay starts
-    for sig in ("tip_w_m", "tip_theta_rad", "root_bending_nm", "root_torque_nm"):
-        out[sig] = response_metrics(t, rec.signal(sig), t_start_s=0.0)
-        out[sig]["settling_time_s"] = (
-            response_metrics(t, rec.signal(sig), t_start_s=t0)["settling_time_s"]
-            if decayed
-            else None
-        )
-    if design.n_patches:
-        out["voltage"] = voltage_metrics(t, rec.signal("voltage_v"), design.v_max_v)
-    out["clipped_calls"] = rec.meta.get("clipped_calls", 0)
-    bend = [m.omega_rad_s for m in design.modes if m.kind != "torsion"]
-    tors = [m.omega_rad_s for m in design.modes if m.kind == "torsion"]
-    split = math.sqrt(bend[0] * tors[0]) if bend and tors else None
-    bands = {
-        "bending": ("tip_w_m", (0.3 * bend[0], split or 3.0 * bend[0])) if bend else None,
-        "torsion": ("tip_theta_rad", (split or 0.3 * tors[0], 3.0 * tors[0])) if tors else None,
-    }
-    ident: dict[str, Any] = {}
-    if scenario.gust is not None and scenario.gust.get("type") == "dryden_vertical":
-        out["identified"] = {"skipped": "continuous turbulence: the record has no free decay"}
-        return out
-    for label, spec in bands.items():
-        if spec is None or rec.status != "completed" or not decayed:
-            continue
-        sig, band = spec
-        y = rec.signal(sig)
-        if not np.any(np.abs(y[t >= t0]) > 0):
-            continue
-        try:
-            dm = dominant_mode(t, y, t_start_s=t0, band_rad_s=band)
-            ident[label] = {
-                "omega_rad_s": dm["omega_rad_s"],
-                "damping_ratio": dm["damping_ratio"],
-                "method": dm["method"],
-                "cross_check_agreed": dm.get("agreed"),
-            }
-        except (AvcMjError, ValueError, np.linalg.LinAlgError) as exc:
-            ident[label] = {"error": str(exc)}
-    out["identified"] = ident
-    return out
 
 
 def summary_dict(
@@ -263,8 +146,8 @@ def write_outputs(result: RunResult, rerun: bool = True) -> list[Path]:
         if rerun:
             from avc_mj.results.rerun_log import write_recording
 
-            text = result.scenario.source.read_text(encoding="utf-8")
             sc = result.scenario
+            text = sc.scenario_text
             md = f"# {sc.name}\n\n{sc.description}\n\n```toml\n{text}\n```\n"
             files.append(write_recording(out / "recording.rrd", result.records, md))
     return files
