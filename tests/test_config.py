@@ -1,6 +1,7 @@
 """Wing-file validation: clear project errors, never another exception."""
 
 import copy
+import os
 import math
 import tomllib
 
@@ -14,6 +15,7 @@ from avc_mj.config.wing import load_wing, rectangle_torsion_constant, wing_from_
 from avc_mj.core.errors import ConfigError
 
 SHIPPED = sorted(WINGS.glob("*.toml"))
+DERANDOMIZE = os.environ.get("AVC_MJ_HYPOTHESIS_SEARCH") is None
 
 
 def _leaf_paths(d, prefix=()):
@@ -46,7 +48,14 @@ BAD_VALUES = st.one_of(
 )
 
 
-@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+# derandomized: CI runs the same 300 corruptions every time (a failure is reproducible, never
+# a flake); AVC_MJ_HYPOTHESIS_SEARCH=1 with --hypothesis-seed=N searches further.
+@settings(
+    max_examples=300,
+    deadline=None,
+    derandomize=DERANDOMIZE,
+    suppress_health_check=[HealthCheck.too_slow],
+)
 @given(
     file_index=st.integers(min_value=0, max_value=len(SHIPPED) - 1),
     which=st.integers(min_value=0, max_value=10**6),
@@ -85,7 +94,7 @@ def test_error_names_file_field_value_and_allowed():
         wing_from_dict(d, source="wing.toml")
     e = err.value
     assert (e.file, e.field, e.value) == ("wing.toml", "structure.ei_flap_nm2", -1.0)
-    assert "> 0" in e.allowed
+    assert ">= 1e-06" in e.allowed and "<= 1e+12" in e.allowed
     assert "wing.toml" in str(e) and "structure.ei_flap_nm2" in str(e)
 
 

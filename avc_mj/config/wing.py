@@ -211,8 +211,28 @@ def wing_from_dict(data: dict[str, Any], source: str = "<memory>") -> WingConfig
     )
 
 
+#: Accepted ranges of the section fields (SI). Not physics: the widest values a beam or wing
+#: model can take before the modal and MuJoCo numerics over- or underflow (a 1 mm beam to a
+#: 1 km wing; docs/wing_file.md, "Ranges").
+FIELD_RANGES: dict[str, tuple[float, float]] = {
+    "span_m": (1e-3, 1e3),
+    "chord_m": (1e-5, 1e2),
+    "thickness_m": (1e-6, 1e1),
+    "ei_flap_nm2": (1e-6, 1e12),
+    "gj_nm2": (1e-6, 1e12),
+    "ei_lag_nm2": (1e-6, 1e14),
+    "mass_per_length_kg_m": (1e-6, 1e5),
+    "torsional_inertia_kg_m": (1e-12, 1e6),
+}
+
+
+def _in_range(t: Table, key: str, default: Any = MISSING) -> float:
+    lo, hi = FIELD_RANGES[key]
+    return t.get_float(key, default, min=lo, max=hi)
+
+
 def _read_structure(t: Table) -> Structure:
-    span = t.get_positive("span_m")
+    span = _in_range(t, "span_m")
     damping = t.get_float("damping_ratio", min=0.0, max=1.0, max_exclusive=True)
     mat = t.get_table("material")
     note = ""
@@ -246,7 +266,7 @@ def _read_section_props(t: Table, base: dict[str, Any] | None) -> dict[str, Any]
     """Section keys of a table; with ``base`` given, missing keys fall back to it."""
 
     def pos(key: str) -> float:
-        return t.get_positive(key, base[key] if base else MISSING)
+        return _in_range(t, key, base[key] if base else MISSING)
 
     def frac(key: str, default: float) -> float:
         return t.get_float(key, base[key] if base else default, min=0.0, max=1.0)
@@ -262,9 +282,8 @@ def _read_section_props(t: Table, base: dict[str, Any] | None) -> dict[str, Any]
         "cg_chord": frac("cg_chord", 0.5),
     }
     lag_default = base["ei_lag_nm2"] if base else None
-    props["ei_lag_nm2"] = t.get_float(
-        "ei_lag_nm2", lag_default, min=0.0, min_exclusive=True, allow_none=True
-    )
+    lo, hi = FIELD_RANGES["ei_lag_nm2"]
+    props["ei_lag_nm2"] = t.get_float("ei_lag_nm2", lag_default, min=lo, max=hi, allow_none=True)
     return props
 
 

@@ -78,13 +78,13 @@ class ModalModel:
         sign = self.wing.model.bending_sign
         return np.array(
             [bending_shape(i + 1, s_m, self.span_m, derivative, sign) for i in range(self.nb)]
-        ).reshape(self.nb, -1)
+        ).reshape(self.nb, np.size(s_m))
 
     def torsion_shapes(self, s_m: np.ndarray, derivative: int = 0) -> np.ndarray:
         """(nt, len(s)) values of ψ_j^(derivative)."""
         return np.array(
             [torsion_shape(j + 1, s_m, self.span_m, derivative) for j in range(self.nt)]
-        ).reshape(self.nt, -1)
+        ).reshape(self.nt, np.size(s_m))
 
     def displacement_maps(self, s_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Rows mapping q to w(s) and θ(s): (len(s), n) each."""
