@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test lint format mjcf clean
+.PHONY: demo test lint format mjcf picture clean
 
 $(STAMP): pyproject.toml
 	test -d $(VENV) || $(PYTHON) -m venv $(VENV)
@@ -19,12 +19,19 @@ test: $(STAMP)
 	$(BIN)/python -m pytest -q
 
 lint: $(STAMP)
-	$(BIN)/ruff check avc_mj controllers tests benchmarks
-	$(BIN)/ruff format --check avc_mj controllers tests benchmarks
+	$(BIN)/ruff check avc_mj controllers tests benchmarks scenarios examples
+	$(BIN)/ruff format --check avc_mj controllers tests benchmarks scenarios examples
+	$(BIN)/python tests/layers.py
 
 format: $(STAMP)
-	$(BIN)/ruff format avc_mj controllers tests benchmarks
-	$(BIN)/ruff check --fix avc_mj controllers tests benchmarks
+	$(BIN)/ruff format avc_mj controllers tests benchmarks scenarios examples
+	$(BIN)/ruff check --fix avc_mj controllers tests benchmarks scenarios examples
+
+# The README picture: the demo's tip-twist plot (the demo itself writes only its run folder).
+picture: $(STAMP)
+	rm -rf runs/picture
+	$(BIN)/avc-mj demo --out runs/picture
+	cp runs/picture/tip_twist.png docs/demo.png
 
 mjcf: $(STAMP)
 	$(BIN)/avc-mj mjcf --all

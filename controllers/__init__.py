@@ -16,7 +16,7 @@ from .base import (
     clip_to_limits,
     parse_modal_plant,
 )
-from .estimators import KalmanEstimator, ModalFilter
+from .estimators import KalmanEstimator
 from .lqr import LQR, KalmanNoise, LQRWeights, lqr_weighting
 from .piezo_damping import PiezoDamping, max_psi_for_limits
 from .ppf import PPF
@@ -32,7 +32,6 @@ __all__ = [
     "KalmanNoise",
     "LQRWeights",
     "MeasurementError",
-    "ModalFilter",
     "ModalPlant",
     "PiezoDamping",
     "SampledController",

@@ -1,8 +1,7 @@
-"""State estimators: a least-squares modal filter and a steady-state discrete Kalman filter.
+"""State estimation: a steady-state discrete Kalman filter.
 
-``ModalFilter`` turns measured hinge angles/rates (or any measured DOFs) into modal
-coordinates by least squares on the mode shapes. ``KalmanEstimator`` reconstructs the full
-modal state ``[q; qdot]`` from the patch sensor outputs ``s[*]`` of a named plant (see
+``KalmanEstimator`` reconstructs the full plant state (``[q; qdot]`` and any extra states)
+from the patch sensor outputs ``s[*]`` of a named plant (see
 :func:`controllers.base.parse_modal_plant`), discretised with a zero-order hold at the
 control period.
 """
@@ -20,65 +19,6 @@ from .base import (
     as_period,
     parse_modal_plant,
 )
-
-
-class ModalFilter:
-    """Least-squares projection of measured DOFs onto mode shapes, ``q = pinv(Phi) y``.
-
-    Parameters
-    ----------
-    phi_meas : array_like, shape (n_meas, n)
-        Value of each of the n modes at each measured DOF (e.g. hinge angle per unit modal
-        coordinate). Needs full column rank (n_meas >= n, modes distinguishable).
-
-    Notes
-    -----
-    The pseudo-inverse (``scipy.linalg.pinv``) is computed once; for a full-column-rank
-    ``Phi`` it gives the least-squares solution ``argmin_q ||Phi q - y||``. Rates use the
-    same matrix because the mode shapes are constant.
-    """
-
-    def __init__(self, phi_meas: ArrayLike) -> None:
-        phi = np.asarray(phi_meas, dtype=float)
-        if phi.ndim != 2 or phi.size == 0 or not np.all(np.isfinite(phi)):
-            raise ControllerDesignError("phi_meas", getattr(phi, "shape", phi), "finite 2-D")
-        pinv, rank = scipy.linalg.pinv(phi, return_rank=True)
-        if rank < phi.shape[1]:
-            raise ControllerDesignError(
-                "phi_meas",
-                f"shape {phi.shape}, rank {rank}",
-                f"full column rank {phi.shape[1]} (each mode visible and distinguishable)",
-            )
-        self.phi_meas = phi
-        self.pinv = pinv
-
-    @property
-    def n_modes(self) -> int:
-        """Number of modal coordinates returned."""
-        return int(self.phi_meas.shape[1])
-
-    def modal_coordinates(self, y: ArrayLike) -> NDArray[np.float64]:
-        """Least-squares modal coordinates of one measurement vector ``y`` (n_meas,)."""
-        y_arr = np.asarray(y, dtype=float).reshape(-1)
-        if y_arr.size != self.phi_meas.shape[0]:
-            raise MeasurementError("y", f"length {y_arr.size}", f"length {self.phi_meas.shape[0]}")
-        return self.pinv @ y_arr
-
-    def __call__(self, angles: ArrayLike, rates: ArrayLike) -> dict[str, NDArray[np.float64]]:
-        """Measurement entries ``{"q": ..., "qdot": ...}`` from measured angles and rates."""
-        return {"q": self.modal_coordinates(angles), "qdot": self.modal_coordinates(rates)}
-
-
-def _intensities(value: ArrayLike, size: int, field_name: str) -> NDArray[np.float64]:
-    """Validate a vector of noise intensities (scalar broadcast), all finite and > 0."""
-    v = np.asarray(value, dtype=float)
-    if v.ndim == 0:
-        v = np.full(size, float(v))
-    if v.shape != (size,) or not np.all(np.isfinite(v)) or np.any(v <= 0.0):
-        raise ControllerDesignError(
-            field_name, np.asarray(value).tolist(), f"{size} finite values > 0 (or one scalar)"
-        )
-    return v
 
 
 class KalmanEstimator:
@@ -207,3 +147,16 @@ class KalmanEstimator:
         innovation = y_arr - self.C @ x_pred - self.D @ u_arr
         self._x = x_pred + self.L_current @ innovation
         return self._x.copy()
+
+
+def _intensities(value: ArrayLike, size: int, field_name: str) -> NDArray[np.float64]:
+    """Validate a vector of noise intensities (scalar broadcast), all finite and > 0."""
+    v = np.asarray(value, dtype=float)
+    if v.ndim == 0:
+        v = np.full(size, float(v))
+    if v.shape != (size,) or not np.all(np.isfinite(v)) or np.any(v <= 0.0):
+        raise ControllerDesignError(
+            field_name, np.asarray(value).tolist(), f"{size} finite values > 0 (or one scalar)"
+        )
+    return v
+

@@ -6,6 +6,7 @@ from dataclasses import replace
 import mujoco
 import numpy as np
 import pytest
+from conftest import WINGS
 
 from avc_mj.bridge.projection import hinge_matrix
 from avc_mj.config.wing import load_wing
@@ -19,7 +20,7 @@ from avc_mj.modal.model import ModalModel
 
 @pytest.fixture(scope="module")
 def uav():
-    wing = load_wing("scenarios/wings/thesis_uav_wing.toml")
+    wing = load_wing(WINGS / "thesis_uav_wing.toml")
     return wing, build_wing(wing, 32)
 
 

@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 from avc_mj.controllers import LQR, KalmanNoise, LQRWeights, PiezoDamping
+from conftest import WINGS
 
 from avc_mj.bridge.modal_filter import ModalMeasurement
 from avc_mj.bridge.projection import hinge_matrix
@@ -22,7 +23,7 @@ def _nrmse(a, ref):
 
 @pytest.fixture(scope="module")
 def setup():
-    wing = load_wing("scenarios/wings/thesis_uav_wing.toml")
+    wing = load_wing(WINGS / "thesis_uav_wing.toml")
     wm = build_wing(wing, 32)
     design = ModalModel(wing)  # the thesis's 2 + 2 design model
     plant = ModalModel(wing, 16, 16)  # the modal "truth" the controller does not see

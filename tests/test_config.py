@@ -1,8 +1,8 @@
 """Wing-file validation: clear project errors, never another exception."""
 
 import copy
-import os
 import math
+import os
 import tomllib
 
 import numpy as np

@@ -451,25 +451,6 @@ def test_lqr_with_kalman_uses_sensor_signals() -> None:
     assert decay < 1e-3
 
 
-def test_modal_filter_least_squares() -> None:
-    rng = np.random.default_rng(3)
-    phi = rng.normal(size=(10, 4))
-    q = rng.normal(size=4)
-    mf = ctl.ModalFilter(phi)
-    assert np.allclose(mf.modal_coordinates(phi @ q), q, rtol=1e-12, atol=1e-14)
-    noise = rng.normal(size=10)
-    y = phi @ q + noise
-    q_ls = np.linalg.lstsq(phi, y, rcond=None)[0]
-    out = mf(y, 2.0 * y)
-    assert np.allclose(out["q"], q_ls, rtol=1e-12, atol=1e-14)
-    assert np.allclose(out["qdot"], 2.0 * q_ls, rtol=1e-12, atol=1e-14)
-    with pytest.raises(ctl.ControllerDesignError):
-        ctl.ModalFilter(np.hstack([phi[:, :3], phi[:, :1]]))  # two identical mode columns
-
-
-# ---------------------------------------------------------------- bad input
-
-
 def test_bad_inputs_raise_named_errors() -> None:
     sys, _, _, d, eu = make_plant()
     renamed = control.ss(sys.A, sys.B, sys.C, sys.D, states=[f"x{i}" for i in range(8)])

@@ -49,18 +49,27 @@ def default_out_dir(scenario: Scenario, root: Path | None = None) -> Path:
 
 
 class _Progress:
+    """A progress bar on a terminal; one line per variant when stderr is not one (a log)."""
+
     def __init__(self, label: str, enabled: bool) -> None:
         self.label, self.enabled, self.last = label, enabled, -1
+        self.tty = enabled and sys.stderr.isatty()
 
     def __call__(self, frac: float) -> None:
         pct = int(100 * frac)
-        if self.enabled and pct != self.last:
-            self.last = pct
-            bar = "#" * (pct // 5)
-            sys.stderr.write(f"\r  {self.label:<24} [{bar:<20}] {pct:3d}%")
+        if not self.enabled or pct == self.last:
+            return
+        self.last = pct
+        if not self.tty:
             if pct >= 100:
-                sys.stderr.write("\n")
-            sys.stderr.flush()
+                sys.stderr.write(f"  {self.label:<24} done\n")
+                sys.stderr.flush()
+            return
+        bar = "#" * (pct // 5)
+        sys.stderr.write(f"\r  {self.label:<24} [{bar:<20}] {pct:3d}%")
+        if pct >= 100:
+            sys.stderr.write("\n")
+        sys.stderr.flush()
 
 
 def run_scenario(

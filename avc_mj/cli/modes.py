@@ -1,0 +1,81 @@
+"""``avc-mj modes`` and ``avc-mj piezo``: natural modes and per-volt forces of a wing file."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+from avc_mj.config.wing import load_wing
+from avc_mj.modal.model import ModalModel
+
+
+def _modal_for(path: str, bending: int | None, torsion: int | None) -> ModalModel:
+    return ModalModel(load_wing(path), bending, torsion)
+
+
+def cmd_modes(args: argparse.Namespace) -> int:
+    model = _modal_for(args.wing, args.bending_modes, args.torsion_modes)
+    modes = model.modes
+    if args.json:
+        out = {
+            "wing": model.wing.name,
+            "modes": [
+                {
+                    "index": m.index,
+                    "kind": m.kind,
+                    "omega_rad_s": m.omega_rad_s,
+                    "freq_hz": m.freq_hz,
+                    "damping_ratio": m.damping_ratio,
+                }
+                for m in modes
+            ],
+        }
+        print(json.dumps(out, indent=2))
+        return 0
+    print(f"wing: {model.wing.name}  ({model.nb} bending + {model.nt} torsion assumed modes)")
+    print(f"{'index':>5}  {'kind':<8}  {'omega rad/s':>12}  {'f Hz':>10}  {'damping':>8}")
+    for m in modes:
+        print(
+            f"{m.index:>5}  {m.kind:<8}  {m.omega_rad_s:>12.5g}  {m.freq_hz:>10.5g}  "
+            f"{m.damping_ratio:>8.4f}"
+        )
+    return 0
+
+
+def cmd_piezo(args: argparse.Namespace) -> int:
+    model = _modal_for(args.wing, args.bending_modes, args.torsion_modes)
+    if args.json:
+        out = {
+            "modes": model.coordinate_labels,
+            "patches": model.patch_labels,
+            "force_per_volt": model.Eu.tolist(),
+        }
+        print(json.dumps(out, indent=2))
+        return 0
+    print(f"wing: {model.wing.name}: generalized force per volt (rows: modes, N·m/V or N/V)")
+    header = " ".join(f"{p:>11}" for p in model.patch_labels)
+    print(f"{'':<10} {header}")
+    for label, row in zip(model.coordinate_labels, model.Eu, strict=True):
+        print(f"{label:<10} " + " ".join(f"{v:>11.4e}" for v in row))
+    if model.n_patches:
+        print(f"voltage limit: {model.v_max_v[0]:.6g} V per patch")
+    return 0
+
+
+def _add_mode_counts(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--bending-modes", type=int, default=None, help="override the file's count")
+    p.add_argument("--torsion-modes", type=int, default=None, help="override the file's count")
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("modes", help="natural modes of the modal model of a wing file")
+    p.add_argument("wing", help="wing TOML file")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    _add_mode_counts(p)
+    p.set_defaults(func=cmd_modes)
+
+    p = sub.add_parser("piezo", help="per-volt generalized forces of the patches")
+    p.add_argument("wing", help="wing TOML file")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    _add_mode_counts(p)
+    p.set_defaults(func=cmd_piezo)

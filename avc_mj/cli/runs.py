@@ -1,0 +1,96 @@
+"""``avc-mj run``, ``demo``, ``list`` and ``view``: scenario runs and their recordings."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from avc_mj.core.errors import AvcMjError
+from avc_mj.data import scenarios_dir
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from avc_mj.runs.scenario import load_scenario
+    from avc_mj.runs.scenario_run import default_out_dir, format_table, run_scenario
+
+    scenario = load_scenario(args.scenario)
+    out = Path(args.out) if args.out else default_out_dir(scenario)
+    print(f"scenario {scenario.name}: {len(scenario.variants)} variant(s) -> {out}")
+    result = run_scenario(
+        scenario,
+        out,
+        seed=args.seed,
+        rerun=False if args.no_rerun else None,
+        progress=not args.quiet,
+    )
+    print(format_table(result.summary))
+    for f in result.files:
+        print(f"  wrote {f}")
+    bad = [n for n, v in result.summary["variants"].items() if v.get("status") != "completed"]
+    for n in bad:
+        v = result.summary["variants"][n]
+        print(
+            f"avc-mj: variant '{n}' {v.get('status')}: {v.get('status_detail', '')}",
+            file=sys.stderr,
+        )
+    return 1 if bad else 0
+
+
+def cmd_demo(args: argparse.Namespace) -> int:
+    """The main job: the shipped demo scenario, written only into its run folder."""
+    ns = argparse.Namespace(
+        scenario=str(scenarios_dir() / "demo.toml"),
+        out=args.out,
+        seed=None,
+        no_rerun=False,
+        quiet=False,
+    )
+    return cmd_run(ns)
+
+
+def cmd_list(args: argparse.Namespace) -> int:
+    from avc_mj.runs.scenario import load_scenario
+
+    folder = scenarios_dir()
+    print(f"shipped scenarios in {folder}:")
+    for path in sorted(folder.glob("*.toml")):
+        try:
+            sc = load_scenario(path)
+            print(f"{path.name:<28} {len(sc.variants)} variant(s)  {sc.description}")
+        except AvcMjError as exc:
+            print(f"{path.name:<28} INVALID: {exc}")
+    return 0
+
+
+def cmd_view(args: argparse.Namespace) -> int:
+    from avc_mj.results.rerun_log import view
+
+    path = Path(args.dir)
+    rrd = path / "recording.rrd" if path.is_dir() else path
+    if not rrd.is_file():
+        print(f"avc-mj: no recording at {rrd}", file=sys.stderr)
+        return 2
+    view(rrd)
+    return 0
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("demo", help="the main job (what `make demo` runs): the demo scenario")
+    p.add_argument("--out", default=None, help="output directory (default runs/demo-<time>)")
+    p.set_defaults(func=cmd_demo)
+
+    p = sub.add_parser("run", help="run every variant of a scenario file")
+    p.add_argument("scenario", help="scenario TOML file")
+    p.add_argument("--out", default=None, help="output directory (default runs/<name>-<time>)")
+    p.add_argument("--seed", type=int, default=None, help="override the scenario's seed")
+    p.add_argument("--no-rerun", action="store_true", help="do not write recording.rrd")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("list", help="list the shipped scenarios")
+    p.set_defaults(func=cmd_list)
+
+    p = sub.add_parser("view", help="open a run's recording in the Rerun viewer (local only)")
+    p.add_argument("dir", help="a run directory or a .rrd file")
+    p.set_defaults(func=cmd_view)
