@@ -209,10 +209,9 @@ class _WingParts:
     n_patch: int
 
 
-def _wing_spec(wing: WingConfig, n: int, gravity_m_s2: float) -> tuple[mujoco.MjSpec, _WingParts]:
-    """A standalone spec of the wing clamped to the world, damping set, not yet time-stepped."""
-    if not math.isfinite(gravity_m_s2):
-        raise ArgumentError("gravity_m_s2", gravity_m_s2, "a finite number, m/s²")
+def _wing_spec(wing: WingConfig, n: int) -> tuple[mujoco.MjSpec, _WingParts]:
+    """A standalone spec of the wing clamped to the world, damping set, with MuJoCo's default
+    options (a parent spec's options win on attach), not yet time-stepped."""
     sections = WingSections(wing)
     has_lag = _has_lag(wing)
     span = wing.span_m
@@ -237,7 +236,6 @@ def _wing_spec(wing: WingConfig, n: int, gravity_m_s2: float) -> tuple[mujoco.Mj
     spec.modelname = wing.name
     spec.compiler.degree = False
     spec.compiler.autolimits = True
-    spec.option.gravity = [0.0, 0.0, -gravity_m_s2]
     spec.worldbody.add_site(name="root", pos=[0.0, 0.0, 0.0])
     _add_segments(spec, sections, nodes, hinges, k_flap, k_twist, k_lag)
     n_patch = _add_patches(spec, sections, edges)
@@ -278,7 +276,11 @@ def build_wing(
     """
     from avc_mj.mj.integrator import apply_timestep
 
-    spec, parts = _wing_spec(wing, _check_segments(wing, segments), gravity_m_s2)
+    n = _check_segments(wing, segments)
+    if not math.isfinite(gravity_m_s2):
+        raise ArgumentError("gravity_m_s2", gravity_m_s2, "a finite number, m/s²")
+    spec, parts = _wing_spec(wing, n)
+    spec.option.gravity = [0.0, 0.0, -gravity_m_s2]
     apply_timestep(spec, wing)
     model = spec.compile()
     return wing_model_in(spec, model, parts)
@@ -310,7 +312,7 @@ def attach_wing(
     n = _check_segments(wing, segments)
     if not isinstance(prefix, str) or any(c.isspace() for c in prefix):
         raise ArgumentError("prefix", prefix, "a string without white space")
-    child, parts = _wing_spec(wing, n, 0.0)
+    child, parts = _wing_spec(wing, n)
     frame = parent if isinstance(parent, mujoco.MjsFrame) else parent.add_frame()
     frame.attach_body(child.body("seg1"), prefix, "")
     return AttachedWing(parts, prefix)
