@@ -126,3 +126,24 @@ def test_heaving_root_enters_the_strip_plunge_rate() -> None:
     lift = cb.state[:, 4]
     expected = cb.coef[0] + cb.coef[3] * 0.2
     np.testing.assert_allclose(lift, expected, rtol=1e-12, atol=1e-12)
+
+
+def test_trim_of_an_attached_wing_equals_the_clamped_wing() -> None:
+    """Static aeroelastic equilibrium of the wing's own hinges, the carrier held at qpos0:
+    the same angles as the clamped wing's (to 1e-10 rad; nq = nv + 0 here, but the trim no
+    longer assumes it)."""
+    from dataclasses import replace
+
+    from avc_mj.mj.trim import static_equilibrium
+
+    wing = load_wing(WINGS / "thesis_uav_wing.toml")
+    aero = replace(wing.aero, root_incidence_rad=0.01)
+    alone = build_wing(wing, 8)
+    ref = static_equilibrium(AeroCallback(alone, aero))
+    wm = _on_a_heaving_body(wing, 8, "w_")
+    got = static_equilibrium(AeroCallback(wm, aero))
+    own = [wm.model.joint(n).qposadr[0] for n in wm.joint_names]
+    np.testing.assert_allclose(got[own], ref, rtol=0, atol=1e-10)
+    carrier = [wm.model.joint(n).qposadr[0] for n in ("heave", "roll")]
+    assert np.all(got[carrier] == 0.0)
+    assert np.abs(ref).max() > 1e-4  # a real deflection

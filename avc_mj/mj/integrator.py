@@ -64,14 +64,15 @@ MJ_INTEGRATORS = {
 def stiffness_and_mass(model: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray]:
     """Joint stiffness K (diagonal, nv × nv) and the mass matrix ``mj_fullM`` at qpos0.
 
-    The model's own hinge springs only (no callback, no geometric stiffness): this is the
-    linearisation of the bare wing about the straight configuration without gravity.
+    The model's own hinge and slide springs only (no callback, no geometric stiffness): for
+    a wing this is the linearisation of the bare wing about the straight configuration
+    without gravity. Free and ball joints (a flying body) carry no spring: their rows are 0.
     """
     k = np.zeros(model.nv)
+    springs = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
     for j in range(model.njnt):
-        if model.jnt_type[j] != mujoco.mjtJoint.mjJNT_HINGE:
-            raise ArgumentError("model", model.jnt_type[j], "a chain of hinge joints")
-        k[model.jnt_dofadr[j]] = model.jnt_stiffness[j]
+        if int(model.jnt_type[j]) in springs:
+            k[model.jnt_dofadr[j]] = model.jnt_stiffness[j]
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)
     mass = np.zeros((model.nv, model.nv))

@@ -31,7 +31,8 @@ def aero_generalized_forces(cb: AeroCallback, m: mujoco.MjModel, d: mujoco.MjDat
 def static_equilibrium(
     cb: AeroCallback, *, tol_rad: float = 1e-12, max_iter: int = 20, step_rad: float = 1e-7
 ) -> np.ndarray:
-    """Hinge angles where the joint springs balance the steady strip loads.
+    """The model's qpos with the wing's hinge angles where the joint springs balance the
+    steady strip loads (every other joint at qpos0).
 
     Parameters
     ----------
@@ -46,21 +47,32 @@ def static_equilibrium(
     m = wm.model
     d = mujoco.MjData(m)
     gust, cb.gust = cb.gust, None
-    K, _ = stiffness_and_mass(m)
-    alpha = np.zeros(m.nv)
+    # the wing's own hinges (in dof order); any other joint of the model stays at qpos0
+    dofs = np.sort(np.concatenate([wm.flap_dof_adr, wm.twist_dof_adr, wm.lag_dof_adr]))
+    qadr = np.array([m.jnt_qposadr[m.dof_jntid[i]] for i in dofs], dtype=int)
+    K = stiffness_and_mass(m)[0][np.ix_(dofs, dofs)]
+    n = len(dofs)
+    alpha = np.zeros(n)
+    qpos = m.qpos0.copy()
+
+    def loads(angles: np.ndarray) -> np.ndarray:
+        d.qpos[:] = qpos
+        d.qpos[qadr] = angles
+        return aero_generalized_forces(cb, m, d)[dofs]
+
     try:
         for _ in range(max_iter):
-            d.qpos[:] = alpha
-            q0 = aero_generalized_forces(cb, m, d)
-            J = np.empty((m.nv, m.nv))
-            for i in range(m.nv):
-                d.qpos[:] = alpha
-                d.qpos[i] += step_rad
-                J[:, i] = (aero_generalized_forces(cb, m, d) - q0) / step_rad
+            q0 = loads(alpha)
+            J = np.empty((n, n))
+            for i in range(n):
+                probe = alpha.copy()
+                probe[i] += step_rad
+                J[:, i] = (loads(probe) - q0) / step_rad
             step = np.linalg.solve(K - J, q0 - K @ alpha)
             alpha = alpha + step
             if np.abs(step).max() < tol_rad:
-                return alpha
+                qpos[qadr] = alpha
+                return qpos
     finally:
         cb.gust = gust
     raise AvcMjError(
