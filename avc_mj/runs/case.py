@@ -1,0 +1,200 @@
+"""The pure case runner: one variant of a scenario in, its record and metrics out.
+
+A :class:`Case` is a picklable description (the scenario as read once, the variant's name,
+the seed); :func:`run_case` builds the wing, the design model, the controller, the gust and
+the trim, simulates in MuJoCo and computes the metrics, with no printing and no file
+writing. Scenario runs (:mod:`avc_mj.runs.scenario_run`) and campaigns are orchestration
+around it, so a case gives the same numbers in any process.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from avc_mj.analysis.metrics import dominant_mode, response_metrics, voltage_metrics
+from avc_mj.bridge.modal_filter import ModalMeasurement
+from avc_mj.core.errors import ArgumentError, AvcMjError
+from avc_mj.core.record import Record
+from avc_mj.mj.aero_callback import AeroCallback
+from avc_mj.mj.build import build_wing
+from avc_mj.mj.sim import SimOptions, simulate
+from avc_mj.mj.trim import static_equilibrium
+from avc_mj.modal.aero import aeroelastic_state_space
+from avc_mj.modal.model import ModalModel
+from avc_mj.runs.control_setup import linear_eigenvalues, make_controller
+from avc_mj.runs.scenario import Scenario, Variant, build_gust
+
+
+@dataclass(frozen=True)
+class Case:
+    """One variant of a scenario with a seed (picklable).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario as read (its wing file content is part of it).
+    variant : str
+        Name of one of ``scenario.variants``.
+    seed : int
+        Turbulence seed.
+    """
+
+    scenario: Scenario
+    variant: str
+    seed: int
+
+    def __post_init__(self) -> None:
+        names = [v.name for v in self.scenario.variants]
+        if self.variant not in names:
+            raise ArgumentError("variant", self.variant, f"one of {names}")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise ArgumentError("seed", self.seed, "an integer >= 0")
+
+    @property
+    def spec(self) -> Variant:
+        """The variant's settings."""
+        return next(v for v in self.scenario.variants if v.name == self.variant)
+
+
+@dataclass
+class CaseResult:
+    """What one case produced: the record (arrays, status) and its metrics."""
+
+    case: Case
+    record: Record
+    metrics: dict[str, Any]
+
+
+def run_case(case: Case, *, progress: Callable[[float], None] | None = None) -> CaseResult:
+    """Simulate one case in MuJoCo and compute its metrics (no printing, no files).
+
+    Parameters
+    ----------
+    case : Case
+        What to run.
+    progress : callable, optional
+        Called with the fraction done (the orchestration may draw a bar).
+    """
+    scenario, variant = case.scenario, case.spec
+    gust = build_gust(scenario, case.seed)
+    wing = scenario.wing_for(variant)
+    wm = build_wing(wing)
+    design = ModalModel(wing, scenario.design_bending_modes, scenario.design_torsion_modes)
+    aero = wing.aero if scenario.aero else None
+    if aero is not None and scenario.design_with_aero:
+        plant = aeroelastic_state_space(design, aero, scenario.spanwise)
+    else:
+        plant = design.state_space()
+    controller = make_controller(
+        variant.controller,
+        design,
+        plant,
+        file=str(scenario.source),
+        field=f"variants[{variant.name}]",
+    )
+    options = SimOptions(
+        scenario.duration_s,
+        sample_period_s=scenario.sample_period_s,
+        frame_period_s=scenario.frame_period_s,
+    )
+    qpos0 = None
+    if aero is not None and scenario.start_from_trim:
+        cb = AeroCallback(wm, aero)
+        if np.any(cb.coef[[0, 5, 10]] != 0.0):  # a steady load: start at trim
+            qpos0 = static_equilibrium(cb)
+    rec = simulate(
+        wm,
+        options,
+        name=variant.name,
+        qpos0=qpos0,
+        controller=controller,
+        measurement=ModalMeasurement(wm, design, qpos0) if controller is not None else None,
+        aero=aero,
+        gust=gust,
+        spanwise=scenario.spanwise,
+        tip_load=scenario.load,
+        progress=progress,
+    )
+    rec.meta.update(
+        controller=variant.controller.kind,
+        clipped_calls=getattr(getattr(controller, "last_clip", None), "clipped_calls", 0),
+        v_max_v=float(np.max(design.v_max_v)) if design.n_patches else 0.0,
+    )
+    metrics = variant_metrics(rec, design, scenario, _free_decay_start(scenario, gust))
+    metrics["linear_eigenvalues"] = {
+        k: [[z.real, z.imag] for z in v] for k, v in linear_eigenvalues(controller, plant).items()
+    }
+    return CaseResult(case, rec, metrics)
+
+
+def _free_decay_start(scenario: Scenario, gust: object | None) -> float:
+    """When the structure is free: after the tip load's release or the discrete gust."""
+    t = 0.0
+    if scenario.load is not None:
+        t = max(t, scenario.load.hold_s + getattr(scenario.load, "ramp_s", 0.0))
+    gust_end = getattr(gust, "duration_s", None)
+    if (
+        isinstance(gust_end, float)
+        and scenario.gust
+        and scenario.gust.get("type") != "dryden_vertical"
+    ):
+        start = float(scenario.gust.get("start_m", 0.0)) / max(scenario.speed_m_s or 1.0, 1e-9)
+        t = max(t, start + gust_end)
+    return t
+
+
+def variant_metrics(
+    rec: Record, design: ModalModel, scenario: Scenario, free_decay_start_s: float
+) -> dict[str, Any]:
+    """Peaks, RMS, settling, voltages and identified damping of one record."""
+    t = rec.t_s
+    out: dict[str, Any] = {"status": rec.status, "status_detail": rec.status_detail}
+    if len(t) < 3:
+        return out
+    t0 = free_decay_start_s
+    decayed = t0 < t[-1]  # a stopped run may end before the free decay starts
+    for sig in ("tip_w_m", "tip_theta_rad", "root_bending_nm", "root_torque_nm"):
+        out[sig] = response_metrics(t, rec.signal(sig), t_start_s=0.0)
+        out[sig]["settling_time_s"] = (
+            response_metrics(t, rec.signal(sig), t_start_s=t0)["settling_time_s"]
+            if decayed
+            else None
+        )
+    if design.n_patches:
+        out["voltage"] = voltage_metrics(t, rec.signal("voltage_v"), design.v_max_v)
+    out["clipped_calls"] = rec.meta.get("clipped_calls", 0)
+    bend = [m.omega_rad_s for m in design.modes if m.kind != "torsion"]
+    tors = [m.omega_rad_s for m in design.modes if m.kind == "torsion"]
+    split = math.sqrt(bend[0] * tors[0]) if bend and tors else None
+    bands = {
+        "bending": ("tip_w_m", (0.3 * bend[0], split or 3.0 * bend[0])) if bend else None,
+        "torsion": ("tip_theta_rad", (split or 0.3 * tors[0], 3.0 * tors[0])) if tors else None,
+    }
+    ident: dict[str, Any] = {}
+    if scenario.gust is not None and scenario.gust.get("type") == "dryden_vertical":
+        out["identified"] = {"skipped": "continuous turbulence: the record has no free decay"}
+        return out
+    for label, spec in bands.items():
+        if spec is None or rec.status != "completed" or not decayed:
+            continue
+        sig, band = spec
+        y = rec.signal(sig)
+        if not np.any(np.abs(y[t >= t0]) > 0):
+            continue
+        try:
+            dm = dominant_mode(t, y, t_start_s=t0, band_rad_s=band)
+            ident[label] = {
+                "omega_rad_s": dm["omega_rad_s"],
+                "damping_ratio": dm["damping_ratio"],
+                "method": dm["method"],
+                "cross_check_agreed": dm.get("agreed"),
+            }
+        except (AvcMjError, ValueError, np.linalg.LinAlgError) as exc:
+            ident[label] = {"error": str(exc)}
+    out["identified"] = ident
+    return out
