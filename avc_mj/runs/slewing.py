@@ -1,0 +1,228 @@
+"""Running a slewing scenario: every variant in MuJoCo (and the modal model where asked).
+
+The controllers follow the note's decentralised split: the sliding-mode slewing law is
+designed on the rigid hub (b_m, c_m and the friction estimate from the file), the vibration
+law on the clamped-hub modal plant of ``design_modes`` modes. Outputs in the run folder:
+``summary.json`` (metrics per variant, the modal-vs-MuJoCo comparison), ``timeseries.npz``,
+PNG plots and ``recording.rrd`` (:mod:`avc_mj.results.slewing_rerun`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from avc_mj.analysis.metrics import dominant_mode
+from avc_mj.controllers.modal_ppf import SlewVibrationControl
+from avc_mj.controllers.sliding_mode import SlewPath, SlidingModeSlew
+from avc_mj.core.errors import AvcMjError
+from avc_mj.core.files import atomic_write_json, save_records_npz
+from avc_mj.core.record import Record
+from avc_mj.mj.slewing import build_slewing
+from avc_mj.mj.slewing_sim import simulate_slew
+from avc_mj.modal.slewing import SlewingModalModel
+from avc_mj.modal.slewing_sim import simulate_modal_slew
+from avc_mj.physics.slewing import analytic_omegas_rad_s, total_rigid_inertia_kg_m2
+from avc_mj.results.plots import plot_time_series
+from avc_mj.runs.slewing_scenario import SlewScenario, SlewVariant
+
+#: PNG plots: file -> (signal, y label, title).
+SLEW_PLOTS = {
+    "hub_angle.png": ("theta_rad", "hub angle θ [rad]", "Hub angle"),
+    "tracking_error.png": ("tracking_error_rad", "θ − θ̄ [rad]", "Tracking error"),
+    "tip_los.png": ("tip_los_m", "tip LOS error [m]", "Tip line-of-sight error"),
+    "sensor_voltages.png": ("sensor_v", "sensor [V]", "Sensor voltages"),
+    "actuator_voltages.png": ("actuator_v", "command [V]", "Actuator commands"),
+    "motor_voltage.png": ("motor_v", "v_m [V]", "Motor voltage"),
+    "friction_torque.png": ("friction_nm", "friction [N m]", "Hub friction torque"),
+}
+
+
+@dataclass
+class SlewRunResult:
+    """Records, summary and written files of one scenario run."""
+
+    scenario: SlewScenario
+    out_dir: Path | None
+    records: list[Record] = field(default_factory=list)
+    summary: dict[str, Any] = field(default_factory=dict)
+    files: list[Path] = field(default_factory=list)
+
+
+def make_path(sc: SlewScenario) -> SlewPath:
+    """The scenario's minimum-jerk reference."""
+    return SlewPath(sc.theta0_rad, sc.theta1_rad, sc.path_start_s, sc.path_duration_s)
+
+
+def make_slewing_law(sc: SlewScenario, variant: SlewVariant) -> SlidingModeSlew:
+    """Eq. 8 on the rigid-hub model of the file (decentralised design)."""
+    cfg, motor = sc.beam, sc.beam.motor
+    j = total_rigid_inertia_kg_m2(cfg)
+    gain = motor.gear_ratio * motor.torque_constant_nm_a
+    return SlidingModeSlew(
+        make_path(sc),
+        b_m=gain * motor.amplifier_gain_a_v / j,
+        c_m=motor.viscous_nms_rad / j,
+        surface_slope_1_s=sc.surface_slope_1_s,
+        switching_gain_rad_s2=sc.switching_gain_rad_s2,
+        boundary_layer_rad_s=sc.boundary_layer_rad_s if variant.boundary_layer else 0.0,
+        coulomb_accel_rad_s2=motor.coulomb_nm / j,
+        bias_accel_rad_s2=gain * motor.amplifier_bias_a / j,
+        period_s=sc.control_period_s,
+        v_max_v=motor.max_voltage_v,
+    )
+
+
+def make_vibration_law(sc: SlewScenario, variant: SlewVariant) -> SlewVibrationControl | None:
+    """Eq. 9–10 on the clamped-hub plant of ``design_modes`` modes (None: actuators off)."""
+    if not (variant.ppf or variant.counteraction):
+        return None
+    design = SlewingModalModel(sc.beam, modes=sc.design_modes)
+    return SlewVibrationControl.design(
+        design.flexible_state_space(),
+        make_path(sc),
+        period_s=sc.control_period_s,
+        v_max_v=np.full(sc.beam.actuators.count, sc.beam.actuators.max_command_v),
+        ppf_gain_fraction=sc.ppf_gain_fraction if variant.ppf else None,
+        ppf_zeta=sc.ppf_zeta,
+        counteraction_gain=sc.counteraction_gain if variant.counteraction else 0.0,
+    )
+
+
+def run_variant(sc: SlewScenario, variant: SlewVariant, model: str = "mujoco") -> Record:
+    """Simulate one variant with ``model`` ("mujoco" or "modal"); a pure function of its inputs."""
+    motor_law = make_slewing_law(sc, variant)
+    piezo_law = make_vibration_law(sc, variant)
+    path = make_path(sc)
+    kw = dict(control_period_s=sc.control_period_s, reference=path.angle)
+    if model == "modal":
+        return simulate_modal_slew(
+            SlewingModalModel(sc.beam), sc.duration_s, motor_law, piezo_law,
+            name=f"{variant.name}_modal", **kw,
+        )  # fmt: skip
+    sm = build_slewing(sc.beam)
+    return simulate_slew(
+        sm, sc.duration_s, motor_law, piezo_law, frame_period_s=sc.frame_period_s,
+        name=variant.name, **kw,
+    )  # fmt: skip
+
+
+def chattering_v_s(rec: Record, t0_s: float, t1_s: float) -> float:
+    """Total variation of the motor voltage per second over [t0, t1] (V/s)."""
+    t, v = rec.t_s, rec.signal("motor_v")
+    w = (t >= t0_s) & (t <= t1_s)
+    return float(np.sum(np.abs(np.diff(v[w]))) / max(t1_s - t0_s, 1e-12))
+
+
+def variant_metrics(rec: Record, sc: SlewScenario) -> dict[str, Any]:
+    """Final angle error, largest tracking error, residual tip vibration, chattering."""
+    t = rec.t_s
+    err = rec.signal("tracking_error_rad")
+    los = rec.signal("tip_los_m")
+    after = t >= sc.path_end_s
+    out: dict[str, Any] = {
+        "status": rec.status,
+        "final_angle_error_rad": float(rec.signal("theta_rad")[-1] - sc.theta1_rad),
+        "max_tracking_error_rad": float(np.max(np.abs(err))),
+        "residual_los_peak_m": float(np.max(np.abs(los[after]))),
+        "residual_los_rms_m": float(np.sqrt(np.mean(los[after] ** 2))),
+        "max_los_m": float(np.max(np.abs(los))),
+        "motor_voltage_variation_v_s": chattering_v_s(rec, sc.path_start_s, sc.path_end_s),
+        "max_actuator_command_v": float(np.max(np.abs(rec.signal("actuator_v")))),
+    }
+    half = after & (t >= sc.path_end_s + 0.5 * (sc.duration_s - sc.path_end_s))
+    out["residual_los_rms_second_half_m"] = float(np.sqrt(np.mean(los[half] ** 2)))
+    omega1 = float(analytic_omegas_rad_s(sc.beam, "clamped", 1)[0])
+    try:
+        fit = dominant_mode(
+            t[after], los[after], t_start_s=sc.path_end_s, band_rad_s=(0.5 * omega1, 2.0 * omega1)
+        )
+        out["residual_omega_rad_s"] = fit["omega_rad_s"]
+        out["residual_damping_ratio"] = fit["damping_ratio"]
+    except (AvcMjError, ValueError, np.linalg.LinAlgError) as exc:
+        out["residual_fit_error"] = str(exc)
+    return out
+
+
+def nrmse(reference: np.ndarray, other: np.ndarray) -> float:
+    """‖other − reference‖₂ / ‖reference‖₂ (normalised by the reference's RMS)."""
+    ref = np.asarray(reference, dtype=float)
+    return float(np.sqrt(np.mean((np.asarray(other) - ref) ** 2)) / np.sqrt(np.mean(ref**2)))
+
+
+def run_slew_scenario(
+    sc: SlewScenario, out_dir: Path | None = None, *, rerun: bool = True
+) -> SlewRunResult:
+    """Run every variant; with ``out_dir`` write summary.json, timeseries.npz, PNGs, .rrd."""
+    result = SlewRunResult(sc, out_dir)
+    variants: dict[str, Any] = {}
+    comparison: dict[str, Any] = {}
+    for variant in sc.variants:
+        rec = run_variant(sc, variant)
+        result.records.append(rec)
+        variants[variant.name] = variant_metrics(rec, sc)
+        if variant.modal:
+            rec_m = run_variant(sc, variant, "modal")
+            result.records.append(rec_m)
+            variants[rec_m.name] = variant_metrics(rec_m, sc)
+            comparison[variant.name] = {
+                "tip_los_nrmse": nrmse(rec.signal("tip_los_m"), rec_m.signal("tip_los_m")),
+                "theta_nrmse": nrmse(rec.signal("theta_rad"), rec_m.signal("theta_rad")),
+                "sensor_nrmse": nrmse(rec.signal("sensor_v"), rec_m.signal("sensor_v")),
+            }
+    result.summary = {
+        "scenario": sc.name,
+        "beam": sc.beam.name,
+        "segments": sc.beam.model.segments,
+        "path": {
+            "start_rad": sc.theta0_rad,
+            "end_rad": sc.theta1_rad,
+            "start_s": sc.path_start_s,
+            "end_s": sc.path_end_s,
+        },
+        "clamped_omegas_rad_s": analytic_omegas_rad_s(sc.beam, "clamped", 3),
+        "variants": variants,
+        "modal_vs_mujoco": comparison,
+    }
+    if out_dir is not None:
+        result.files = write_outputs(result, out_dir, rerun=rerun)
+    return result
+
+
+def write_outputs(result: SlewRunResult, out_dir: Path, *, rerun: bool = True) -> list[Path]:
+    """summary.json, timeseries.npz, the PNGs of :data:`SLEW_PLOTS` and recording.rrd."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    files = [atomic_write_json(out_dir / "summary.json", result.summary)]
+    files.append(save_records_npz(out_dir / "timeseries.npz", result.records))
+    for file_name, (signal, ylabel, title) in SLEW_PLOTS.items():
+        files.append(
+            plot_time_series(out_dir / file_name, result.records, signal, ylabel, title)
+        )
+    if rerun:
+        from avc_mj.results.slewing_rerun import write_slew_recording
+
+        files.append(write_slew_recording(out_dir / "recording.rrd", result))
+    return files
+
+
+def format_table(summary: dict[str, Any]) -> str:
+    """The per-variant numbers as a text table."""
+    head = (
+        f"{'variant':<18} {'final err':>10} {'max track':>10} {'res. peak':>10} "
+        f"{'res. rms':>10} {'res. zeta':>9} {'chatter':>9}"
+    )
+    rows = [head, f"{'':<18} {'[rad]':>10} {'[rad]':>10} {'[mm]':>10} {'[mm]':>10} {'':>9} {'[V/s]':>9}"]
+    for name, m in summary["variants"].items():
+        zeta = m.get("residual_damping_ratio", math.nan)
+        rows.append(
+            f"{name:<18} {m['final_angle_error_rad']:>10.2e} {m['max_tracking_error_rad']:>10.2e} "
+            f"{1e3 * m['residual_los_peak_m']:>10.3f} {1e3 * m['residual_los_rms_m']:>10.3f} "
+            f"{zeta:>9.4f} {m['motor_voltage_variation_v_s']:>9.1f}"
+        )
+    for name, c in summary.get("modal_vs_mujoco", {}).items():
+        rows.append(f"modal vs MuJoCo ({name}): tip LOS NRMSE {100 * c['tip_los_nrmse']:.2f} %")
+    return "\n".join(rows)
