@@ -1,4 +1,4 @@
-"""Vibration control of the slewing arm: modal PPF (note Eq. 10) + disturbance counteraction (Eq. 9).
+"""Slewing-arm vibration control: modal PPF (note Eq. 10) + disturbance counteraction (Eq. 9).
 
 Designed apart from the slewing loop (the note's decentralised split) on the clamped-hub
 modal plant of the kept modes, whose η equation is
@@ -9,7 +9,8 @@ The command (Eq. 9, written in the modal coordinates the design keeps)
 
     v_a = k_dc · B_v⁺ (c θ̄̈ − θ̄̇² η̂) + B_v⁺ f,        η̂ = C_η⁺ v_s  (Eq. 5 inverted)
 
-(scaled as a whole to the voltage limits: :func:`scale_to_limits`) cancels the inertial load of the commanded slew acceleration and the centrifugal softening
+(scaled as a whole to the voltage limits: :func:`scale_to_limits`) cancels the inertial
+load of the commanded slew acceleration and the centrifugal softening
 (with the reference θ̄̇, θ̄̈ instead of measured rates, as the note does, against sensor
 noise), and adds the PPF forces f of :class:`controllers.ppf.PPF` (Eq. 10, designed and
 checked there on the same plant: B_v⁺ f is its default map). ``k_dc`` is the note's

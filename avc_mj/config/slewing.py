@@ -118,7 +118,7 @@ class SlewModelSettings:
     modes: int = 4
     segments: int = 32
     timestep_s: float | None = None
-    modal_timestep_s: float = 2.5e-4
+    modal_timestep_s: float = 5.0e-4
 
 
 @dataclass(frozen=True)

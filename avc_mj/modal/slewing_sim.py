@@ -15,7 +15,7 @@ from collections.abc import Callable, Mapping
 
 import numpy as np
 
-from avc_mj.core.errors import ArgumentError
+from avc_mj.core.errors import ArgumentError, SimulationDiverged
 from avc_mj.core.record import Record
 from avc_mj.modal.slewing import SlewingModalModel
 from avc_mj.physics.slewing import karnopp_friction_nm, motor_hub_torque_nm, slew_record_signals
@@ -91,6 +91,9 @@ def simulate_modal_slew(
     dry_now = 0.0
     for i in range(n_per + 1):
         t = i * control_period_s
+        if not np.all(np.isfinite(x)):
+            rec.set_status("diverged", str(SimulationDiverged(t, "modal state", "non-finite")))
+            return rec
         eta = x[1 : 1 + n]
         theta, rate = float(x[0]), float(x[1 + n])
         sensor = mm.modal_sensor @ eta
@@ -130,6 +133,7 @@ def simulate_modal_slew(
             k2 = dyn(x + 0.5 * dt * k1, tau, f_a, dry)
             k3 = dyn(x + 0.5 * dt * k2, tau, f_a, dry)
             k4 = dyn(x + dt * k3, tau, f_a, dry)
-            x = x + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-    rec.set_status("completed" if np.all(np.isfinite(x)) else "diverged")
+            with np.errstate(over="ignore", invalid="ignore"):
+                x = x + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    rec.set_status("completed")
     return rec

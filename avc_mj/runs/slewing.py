@@ -199,13 +199,21 @@ def write_outputs(result: SlewRunResult, out_dir: Path, *, rerun: bool = True) -
     files = [atomic_write_json(out_dir / "summary.json", result.summary)]
     files.append(save_records_npz(out_dir / "timeseries.npz", result.records))
     for file_name, (signal, ylabel, title) in SLEW_PLOTS.items():
-        files.append(
-            plot_time_series(out_dir / file_name, result.records, signal, ylabel, title)
-        )
+        files.append(plot_time_series(out_dir / file_name, result.records, signal, ylabel, title))
     if rerun:
         from avc_mj.results.slewing_rerun import write_slew_recording
 
-        files.append(write_slew_recording(out_dir / "recording.rrd", result))
+        sc = result.scenario
+        text = f"# {sc.name}\n\n{sc.description}\n\n```\n{format_table(result.summary)}\n```\n"
+        files.append(
+            write_slew_recording(
+                out_dir / "recording.rrd",
+                result.records,
+                text,
+                hub_radius_m=sc.beam.hub.radius_m,
+                reach_m=sc.beam.hub.radius_m + sc.beam.beam.length_m,
+            )
+        )
     return files
 
 
@@ -215,7 +223,10 @@ def format_table(summary: dict[str, Any]) -> str:
         f"{'variant':<18} {'final err':>10} {'max track':>10} {'res. peak':>10} "
         f"{'res. rms':>10} {'res. zeta':>9} {'chatter':>9}"
     )
-    rows = [head, f"{'':<18} {'[rad]':>10} {'[rad]':>10} {'[mm]':>10} {'[mm]':>10} {'':>9} {'[V/s]':>9}"]
+    rows = [
+        head,
+        f"{'':<18} {'[rad]':>10} {'[rad]':>10} {'[mm]':>10} {'[mm]':>10} {'':>9} {'[V/s]':>9}",
+    ]
     for name, m in summary["variants"].items():
         zeta = m.get("residual_damping_ratio", math.nan)
         rows.append(
