@@ -12,10 +12,10 @@ import os
 import sys
 from collections.abc import Sequence
 
-from avc_mj.cli import compare, mjcf, modes, runs, stability
+from avc_mj.cli import compare, mjcf, modes, runs, slewing, stability
 from avc_mj.core.errors import AvcMjError
 
-SUBCOMMANDS = (modes, runs, mjcf, compare, stability)
+SUBCOMMANDS = (modes, runs, mjcf, compare, stability, slewing)
 
 
 def versions() -> str:

@@ -14,6 +14,12 @@ def _modal_for(path: str, bending: int | None, torsion: int | None) -> ModalMode
 
 
 def cmd_modes(args: argparse.Namespace) -> int:
+    from avc_mj.config.slewing import is_slewing_file
+
+    if is_slewing_file(args.wing):
+        from avc_mj.cli.slewing import modes_main
+
+        return modes_main(args.wing, hub=args.hub, as_json=args.json)
     model = _modal_for(args.wing, args.bending_modes, args.torsion_modes)
     modes = model.modes
     if args.json:
@@ -68,9 +74,15 @@ def _add_mode_counts(p: argparse.ArgumentParser) -> None:
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("modes", help="natural modes of the modal model of a wing file")
-    p.add_argument("wing", help="wing TOML file")
+    p = sub.add_parser("modes", help="natural modes of a wing or slewing-beam file")
+    p.add_argument("wing", help="wing (or slewing-beam) TOML file")
     p.add_argument("--json", action="store_true", help="print JSON")
+    p.add_argument(
+        "--hub",
+        choices=("clamped", "free"),
+        default="clamped",
+        help="slewing beam only: hub clamped (premaneuver eigenproblem) or free",
+    )
     _add_mode_counts(p)
     p.set_defaults(func=cmd_modes)
 
