@@ -8,23 +8,31 @@ from pathlib import Path
 
 from avc_mj.core.errors import AvcMjError
 from avc_mj.data import scenarios_dir
+from avc_mj.runs.run_folder import terminate_as_interrupt
 
 
 def cmd_run(args: argparse.Namespace) -> int:
+    """Exit 0 when every variant completed, 1 when one diverged, 130 when interrupted."""
     from avc_mj.runs.scenario import load_scenario
     from avc_mj.runs.scenario_run import default_out_dir, format_table, run_scenario
 
     scenario = load_scenario(args.scenario)
     out = Path(args.out) if args.out else default_out_dir(scenario)
     print(f"scenario {scenario.name}: {len(scenario.variants)} variant(s) -> {out}")
-    result = run_scenario(
-        scenario,
-        out,
-        seed=args.seed,
-        rerun=False if args.no_rerun else None,
-        progress=not args.quiet,
-    )
+    with terminate_as_interrupt():
+        result = run_scenario(
+            scenario,
+            out,
+            seed=args.seed,
+            rerun=False if args.no_rerun else None,
+            progress=not args.quiet,
+            overwrite=getattr(args, "overwrite", False),
+        )
     print(format_table(result.summary))
+    if result.out_dir != out:
+        print(
+            f"avc-mj: {out} was taken meanwhile; this run is in {result.out_dir}", file=sys.stderr
+        )
     for f in result.files:
         print(f"  wrote {f}")
     bad = [n for n, v in result.summary["variants"].items() if v.get("status") != "completed"]
@@ -34,7 +42,9 @@ def cmd_run(args: argparse.Namespace) -> int:
             f"avc-mj: variant '{n}' {v.get('status')}: {v.get('status_detail', '')}",
             file=sys.stderr,
         )
-    return 1 if bad else 0
+    if result.interrupted_while_writing:
+        print("avc-mj: interrupted; the run folder was written whole first", file=sys.stderr)
+    return result.exit_code
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
@@ -45,6 +55,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
         seed=None,
         no_rerun=False,
         quiet=False,
+        overwrite=args.overwrite,
     )
     return cmd_run(ns)
 
@@ -78,6 +89,7 @@ def cmd_view(args: argparse.Namespace) -> int:
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("demo", help="the main job (what `make demo` runs): the demo scenario")
     p.add_argument("--out", default=None, help="output directory (default runs/demo-<time>)")
+    p.add_argument("--overwrite", action="store_true", help="replace a non-empty --out folder")
     p.set_defaults(func=cmd_demo)
 
     p = sub.add_parser("run", help="run every variant of a scenario file")
@@ -86,6 +98,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=None, help="override the scenario's seed")
     p.add_argument("--no-rerun", action="store_true", help="do not write recording.rrd")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--overwrite", action="store_true", help="replace a non-empty --out folder")
     p.set_defaults(func=cmd_run)
 
     p = sub.add_parser("list", help="list the shipped scenarios")

@@ -19,13 +19,13 @@ from __future__ import annotations
 import control
 import numpy as np
 
-from avc_mj.core.errors import ConfigError
-from avc_mj.modal.model import ModalModel
-from avc_mj.runs.scenario import ControllerSettings
 from avc_mj.controllers import LQR, PPF, KalmanNoise, LQRWeights, PiezoDamping
 from avc_mj.controllers.base import ControllerError, parse_modal_plant
 from avc_mj.controllers.combine import Sum
 from avc_mj.controllers.rate_feedback import RateFeedback
+from avc_mj.core.errors import ConfigError
+from avc_mj.modal.model import ModalModel
+from avc_mj.runs.scenario import ControllerSettings
 
 
 def make_controller(

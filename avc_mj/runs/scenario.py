@@ -12,10 +12,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from avc_mj.config.tomlcheck import Table, parse_toml, read_text
 from avc_mj.config.wing import WingConfig, merge_tables, wing_from_dict
 from avc_mj.core.errors import ConfigError
 from avc_mj.physics.gusts import SpanwiseDistribution, TipForceHistory, gust_from_dict
-from avc_mj.config.tomlcheck import Table, parse_toml, read_text
+from avc_mj.runs.run_folder import check_safe_name
 
 CONTROLLER_KINDS = ("none", "piezo_damping", "rate_feedback", "ppf", "lqr", "lqr+piezo_damping")
 
@@ -120,6 +121,10 @@ def load_scenario(path: str | Path) -> Scenario:
     scenario_text = read_text(path)
     top = Table(parse_toml(scenario_text, path), str(path))
     name = top.get_str("name")
+    if not check_safe_name(name):
+        raise top.error(
+            "name", name, "1-80 letters, digits, '_', '.', '-' (it names the run folder)"
+        )
     description = top.get_str("description", "")
     wing_rel = top.get_str("wing")
     wing_path = (path.parent / wing_rel).resolve()

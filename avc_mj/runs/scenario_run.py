@@ -8,29 +8,17 @@ Outputs in the run directory (each file written whole, via a temporary name): ``
 
 from __future__ import annotations
 
-import datetime as _dt
-import math
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
-from avc_mj.mj.aero_callback import AeroCallback
-from avc_mj.runs.control_setup import linear_eigenvalues, make_controller
 from avc_mj.core.errors import AvcMjError
-from avc_mj.analysis.metrics import dominant_mode, response_metrics, voltage_metrics
-from avc_mj.mj.build import build_wing
-from avc_mj.modal.model import ModalModel
-from avc_mj.modal.aero import aeroelastic_state_space
 from avc_mj.core.files import atomic_write_json, save_records_npz
 from avc_mj.core.record import Record
+from avc_mj.runs import run_folder
 from avc_mj.runs.case import Case, run_case
 from avc_mj.runs.scenario import Scenario
-from avc_mj.bridge.modal_filter import ModalMeasurement
-from avc_mj.mj.sim import SimOptions, simulate
-from avc_mj.mj.trim import static_equilibrium
 
 
 @dataclass
@@ -40,12 +28,21 @@ class RunResult:
     records: list[Record] = field(default_factory=list)
     summary: dict[str, Any] = field(default_factory=dict)
     files: list[Path] = field(default_factory=list)
+    #: A stop signal arrived while the files were being written (they were written whole).
+    interrupted_while_writing: bool = False
+
+    @property
+    def exit_code(self) -> int:
+        """0 completed, 1 a variant diverged, 130 interrupted (the files are complete)."""
+        states = [v.get("status") for v in self.summary.get("variants", {}).values()]
+        if self.interrupted_while_writing or "interrupted" in states or "not run" in states:
+            return 130
+        return 0 if all(s == "completed" for s in states) else 1
 
 
 def default_out_dir(scenario: Scenario, root: Path | None = None) -> Path:
     """``runs/<scenario>-<UTC timestamp>/``."""
-    stamp = _dt.datetime.now(_dt.UTC).strftime("%Y%m%dT%H%M%SZ")
-    return (root or Path("runs")) / f"{scenario.name}-{stamp}"
+    return run_folder.default_out_dir(scenario.name, root)
 
 
 class _Progress:
@@ -79,11 +76,17 @@ def run_scenario(
     seed: int | None = None,
     rerun: bool | None = None,
     progress: bool = True,
+    overwrite: bool = False,
 ) -> RunResult:
     """Run every variant (one :func:`~avc_mj.runs.case.run_case` each), then write the
-    outputs (also after a divergence or Ctrl-C)."""
-    out_dir.mkdir(parents=True, exist_ok=True)
-    result = RunResult(scenario, out_dir)
+    outputs (also after a divergence or Ctrl-C) as one folder.
+
+    The folder is prepared before the first simulation (an unwritable or occupied ``out_dir``
+    is an error at once), filled in a staging folder and renamed into place whole
+    (:mod:`avc_mj.runs.run_folder`); ``result.out_dir`` is where it ended up.
+    """
+    folder = run_folder.RunFolder(Path(out_dir), overwrite=overwrite)
+    result = RunResult(scenario, folder.staging)
     seed = scenario.seed if seed is None else seed
     metrics: dict[str, Any] = {}
     try:
@@ -99,9 +102,24 @@ def run_scenario(
             if rec.status == "running":
                 rec.set_status("interrupted", "interrupted")
     finally:
-        result.summary = summary_dict(scenario, seed, result.records, metrics)
-        result.files = write_outputs(result, rerun=scenario.rerun if rerun is None else rerun)
+        with run_folder.deferred_interrupts() as pending:
+            result.summary = summary_dict(scenario, seed, result.records, metrics)
+            try:
+                written = write_outputs(result, rerun=scenario.rerun if rerun is None else rerun)
+                final = folder.commit()
+            except OSError as exc:
+                folder.discard()
+                raise RunWriteError(
+                    f"could not write the run folder {out_dir}: {exc.strerror or exc}"
+                ) from exc
+        result.files = [final / p.relative_to(folder.staging) for p in written]
+        result.out_dir = final
+        result.interrupted_while_writing = bool(pending)
     return result
+
+
+class RunWriteError(AvcMjError, OSError):
+    """The run folder could not be written (full disk, permissions...)."""
 
 
 def summary_dict(

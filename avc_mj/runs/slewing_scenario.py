@@ -62,7 +62,9 @@ class SlewScenario:
         return replace(self, beam=self.beam.with_model(segments=segments))
 
 
-def load_slew_scenario(path: str | Path, beam_overrides: dict[str, Any] | None = None) -> SlewScenario:
+def load_slew_scenario(
+    path: str | Path, beam_overrides: dict[str, Any] | None = None
+) -> SlewScenario:
     """Read a slewing scenario and the beam file it names (relative to the scenario)."""
     path = Path(path)
     top = Table(load_toml(path), str(path))
