@@ -1,4 +1,4 @@
-"""Quasi-steady strip theory (avc_mj.physics.aero) against hand formulas and its own linearisation."""
+"""Quasi-steady strip theory (avc_mj.physics.aero) vs hand formulas and its own linearisation."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Gust fields (avc_mj.physics.gusts) against closed forms, the regulation and spectral statistics."""
+"""Gust fields (avc_mj.physics.gusts) vs closed forms, the regulation and spectral statistics."""
 
 from __future__ import annotations
 

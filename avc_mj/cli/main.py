@@ -13,6 +13,7 @@ import sys
 from collections.abc import Sequence
 
 from avc_mj.cli import compare, mjcf, modes, runs, slewing, stability
+from avc_mj.core import provenance
 from avc_mj.core.errors import AvcMjError
 
 SUBCOMMANDS = (modes, runs, mjcf, compare, stability, slewing)
@@ -20,22 +21,7 @@ SUBCOMMANDS = (modes, runs, mjcf, compare, stability, slewing)
 
 def versions() -> str:
     """avc-mj and the versions of the libraries it builds on."""
-    from importlib.metadata import PackageNotFoundError, version
-
-    parts = []
-    for label, dist in (
-        ("avc-mj", "avc-mj"),
-        ("mujoco", "mujoco"),
-        ("control", "control"),
-        ("rerun-sdk", "rerun-sdk"),
-        ("numpy", "numpy"),
-        ("scipy", "scipy"),
-    ):
-        try:
-            parts.append(f"{label} {version(dist)}")
-        except PackageNotFoundError:
-            parts.append(f"{label} (not installed)")
-    return ", ".join(parts)
+    return ", ".join(f"{name} {v}" for name, v in provenance.versions().items())
 
 
 class _Version(argparse.Action):

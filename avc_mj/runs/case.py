@@ -127,7 +127,8 @@ def run_case(case: Case, *, progress: Callable[[float], None] | None = None) -> 
     )
     metrics = variant_metrics(rec, design, scenario, _free_decay_start(scenario, gust))
     metrics["linear_eigenvalues"] = {
-        k: [[z.real, z.imag] for z in v] for k, v in linear_eigenvalues(controller, plant).items()
+        k: [eigenvalue_entry(z) for z in v]
+        for k, v in linear_eigenvalues(controller, plant).items()
     }
     return CaseResult(case, rec, metrics)
 
@@ -158,8 +159,15 @@ def variant_metrics(
         return out
     t0 = free_decay_start_s
     decayed = t0 < t[-1]  # a stopped run may end before the free decay starts
+    turbulence = scenario.gust is not None and scenario.gust.get("type") == "dryden_vertical"
     for sig in ("tip_w_m", "tip_theta_rad", "root_bending_nm", "root_torque_nm"):
         out[sig] = response_metrics(t, rec.signal(sig), t_start_s=0.0)
+        if turbulence:  # no free decay: the statistics of a stationary response instead
+            out[sig]["settling_time_s"] = None
+            rms = out[sig]["rms"]
+            out[sig]["peak_to_rms"] = out[sig]["peak"] / rms if rms > 0 else None
+            out[sig]["psd"] = response_psd(t, rec.signal(sig))
+            continue
         out[sig]["settling_time_s"] = (
             response_metrics(t, rec.signal(sig), t_start_s=t0)["settling_time_s"]
             if decayed
@@ -198,3 +206,38 @@ def variant_metrics(
             ident[label] = {"error": str(exc)}
     out["identified"] = ident
     return out
+
+
+#: Frequency bins kept of a response PSD in the summary (a readable spectrum, not the record).
+PSD_BINS = 64
+
+
+def response_psd(t_s: np.ndarray, y: np.ndarray) -> dict[str, Any] | None:
+    """One-sided Welch PSD of a uniformly sampled response (``scipy.signal.welch``), kept at
+    :data:`PSD_BINS` frequencies up to the one of the peak times 8, and the peak frequency."""
+    import scipy.signal
+
+    finite = np.isfinite(y)
+    if y.size < 16 or not np.all(finite):
+        return None
+    dt = float(np.median(np.diff(t_s)))
+    f, p = scipy.signal.welch(y - y.mean(), fs=1.0 / dt, nperseg=min(y.size, 4096))
+    k = int(np.argmax(p[1:]) + 1)
+    top = min(f[-1], 8.0 * f[k])
+    grid = np.linspace(f[1], top, PSD_BINS)
+    return {
+        "peak_freq_hz": float(f[k]),
+        "freq_hz": grid.tolist(),
+        "psd_per_hz": np.interp(grid, f, p).tolist(),
+    }
+
+
+def eigenvalue_entry(z: complex) -> dict[str, float]:
+    """An eigenvalue with its natural frequency and damping ratio."""
+    omega = abs(z)
+    return {
+        "real": float(z.real),
+        "imag": float(z.imag),
+        "omega_rad_s": float(omega),
+        "damping_ratio": float(-z.real / omega) if omega > 0 else float("nan"),
+    }

@@ -8,11 +8,13 @@ Outputs in the run directory (each file written whole, via a temporary name): ``
 
 from __future__ import annotations
 
+import dataclasses
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from avc_mj.core import provenance
 from avc_mj.core.errors import AvcMjError
 from avc_mj.core.files import atomic_write_json, save_records_npz
 from avc_mj.core.record import Record
@@ -148,7 +150,53 @@ def summary_dict(
         "source": str(scenario.source),
         "seed": seed,
         "duration_s": scenario.duration_s,
+        "excitation": scenario_excitation(scenario),
+        "flight": _flight(scenario),
+        "gust": scenario.gust,
+        "load": None if scenario.load is None else dataclasses.asdict(scenario.load),
+        "model": {
+            "segments": scenario.segments,
+            "integrator": scenario.integrator,
+            "timestep_s": scenario.timestep_s,
+            "design_bending_modes": scenario.design_bending_modes,
+            "design_torsion_modes": scenario.design_torsion_modes,
+        },
+        "software": {
+            "versions": provenance.versions(),
+            "git_commit": provenance.git_commit(),
+        },
+        "inputs": {
+            "scenario_file": {
+                "path": str(scenario.source),
+                "sha256": provenance.sha256_text(scenario.scenario_text),
+                "text": scenario.scenario_text,
+            },
+            "wing_file": {
+                "path": str(scenario.wing_path),
+                "sha256": provenance.sha256_text(scenario.wing_text),
+                "text": scenario.wing_text,
+            },
+        },
         "variants": variants,
+    }
+
+
+def scenario_excitation(scenario: Scenario) -> str:
+    """ "turbulence" (a continuous random gust), "discrete_gust", "tip_load" or "none"."""
+    if scenario.gust is not None:
+        return "turbulence" if scenario.gust.get("type") == "dryden_vertical" else "discrete_gust"
+    return "tip_load" if scenario.load is not None else "none"
+
+
+def _flight(scenario: Scenario) -> dict[str, Any]:
+    wing = scenario.wing_for(scenario.variants[0]) if scenario.variants else None
+    aero = wing.aero if wing is not None and scenario.aero else None
+    return {
+        "aero": scenario.aero,
+        "speed_m_s": scenario.speed_m_s if scenario.aero else None,
+        "rho_kg_m3": None if aero is None else aero.rho_kg_m3,
+        "root_incidence_rad": None if aero is None else aero.root_incidence_rad,
+        "start_from_trim": scenario.start_from_trim,
     }
 
 
@@ -190,29 +238,51 @@ def _get(m: dict[str, Any], *keys: str) -> float:
 
 
 def format_table(summary: dict[str, Any]) -> str:
-    """The summary table printed by ``avc-mj run``."""
-    head = (
-        f"{'variant':<22} {'status':<10} {'tip w pk m':>11} {'tip th pk rad':>13} "
-        f"{'root M pk N·m':>13} {'V pk':>7} {'settle s':>8} {'ζ bend':>7} {'ζ tors':>7} "
-        f"{'Δw %':>6} {'Δθ %':>6}"
-    )
+    """The summary table printed by ``avc-mj run`` (statistics for turbulence runs)."""
+    turbulence = summary.get("excitation") == "turbulence"
+    if turbulence:
+        head = (
+            f"{'variant':<22} {'status':<10} {'tip w rms m':>11} {'w pk/rms':>8} "
+            f"{'tip th rms rad':>14} {'root M rms N·m':>14} {'V pk':>7} {'w PSD pk Hz':>11} "
+            f"{'Δw %':>6} {'Δθ %':>6}"
+        )
+    else:
+        head = (
+            f"{'variant':<22} {'status':<10} {'tip w pk m':>11} {'tip th pk rad':>13} "
+            f"{'root M pk N·m':>13} {'V pk':>7} {'settle s':>8} {'ζ bend':>7} {'ζ tors':>7} "
+            f"{'Δw %':>6} {'Δθ %':>6}"
+        )
     lines = [head, "-" * len(head)]
+    flags = []
     for name, m in summary["variants"].items():
         red = m.get("reduction_vs_first_pct") or {}
-        cells = [
-            f"{name:<22} {m.get('status', ''):<10}",
-            f"{_get(m, 'tip_w_m', 'peak'):>11.4g}",
-            f"{_get(m, 'tip_theta_rad', 'peak'):>13.4g}",
-            f"{_get(m, 'root_bending_nm', 'peak'):>13.4g}",
-            f"{_get(m, 'voltage', 'peak_v'):>7.4g}",
-            f"{_get(m, 'tip_w_m', 'settling_time_s'):>8.3g}",
-            f"{_get(m, 'identified', 'bending', 'damping_ratio'):>7.4f}",
-            f"{_get(m, 'identified', 'torsion', 'damping_ratio'):>7.4f}",
-            f"{_fmt(red.get('tip_w_m')):>6}",
-            f"{_fmt(red.get('tip_theta_rad')):>6}",
-        ]
+        cells = [f"{name:<22} {m.get('status', ''):<10}"]
+        if turbulence:
+            cells += [
+                f"{_get(m, 'tip_w_m', 'rms'):>11.4g}",
+                f"{_get(m, 'tip_w_m', 'peak_to_rms'):>8.3g}",
+                f"{_get(m, 'tip_theta_rad', 'rms'):>14.4g}",
+                f"{_get(m, 'root_bending_nm', 'rms'):>14.4g}",
+                f"{_get(m, 'voltage', 'peak_v'):>7.4g}",
+                f"{_get(m, 'tip_w_m', 'psd', 'peak_freq_hz'):>11.3g}",
+            ]
+        else:
+            cells += [
+                f"{_get(m, 'tip_w_m', 'peak'):>11.4g}",
+                f"{_get(m, 'tip_theta_rad', 'peak'):>13.4g}",
+                f"{_get(m, 'root_bending_nm', 'peak'):>13.4g}",
+                f"{_get(m, 'voltage', 'peak_v'):>7.4g}",
+                f"{_get(m, 'tip_w_m', 'settling_time_s'):>8.3g}",
+                f"{_get(m, 'identified', 'bending', 'damping_ratio'):>7.4f}",
+                f"{_get(m, 'identified', 'torsion', 'damping_ratio'):>7.4f}",
+            ]
+            for mode in ("bending", "torsion"):
+                ident = (m.get("identified") or {}).get(mode) or {}
+                if ident.get("cross_check_agreed") is False:
+                    flags.append(f"  note: {name} {mode} ζ: ERA and least squares disagree")
+        cells += [f"{_fmt(red.get('tip_w_m')):>6}", f"{_fmt(red.get('tip_theta_rad')):>6}"]
         lines.append(" ".join(cells))
-    return "\n".join(lines)
+    return "\n".join(lines + flags)
 
 
 def _fmt(x: float | None) -> str:

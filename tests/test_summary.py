@@ -1,0 +1,65 @@
+"""A run folder says exactly what ran (issue 16 item 15) and reports turbulence runs by their
+statistics (item 17)."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import shutil
+import subprocess
+from pathlib import Path
+
+import pytest
+from test_run_folder import _one_variant
+
+from avc_mj.core import provenance
+from avc_mj.runs.scenario import load_scenario
+from avc_mj.runs.scenario_run import format_table, run_scenario
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+def test_summary_embeds_inputs_versions_and_flight(tmp_path) -> None:
+    path = _one_variant(tmp_path)
+    res = run_scenario(load_scenario(path), tmp_path / "o", rerun=False, progress=False)
+    s = json.loads((res.out_dir / "summary.json").read_text())
+    text = path.read_text(encoding="utf-8")
+    assert s["inputs"]["scenario_file"]["text"] == text
+    assert s["inputs"]["scenario_file"]["sha256"] == hashlib.sha256(text.encode()).hexdigest()
+    wing = Path(s["inputs"]["wing_file"]["path"]).read_text(encoding="utf-8")
+    assert s["inputs"]["wing_file"]["text"] == wing
+    assert s["software"]["versions"]["mujoco"] == provenance.versions()["mujoco"]
+    assert s["flight"]["speed_m_s"] == pytest.approx(12.0) and s["flight"]["rho_kg_m3"] > 0
+    assert s["model"]["segments"] == 8 and s["excitation"] == "discrete_gust"
+    v = s["variants"]["open_loop"]
+    assert v["timestep_s"] > 0 and v["integrator"]
+    eig = v["linear_eigenvalues"]["open_loop"][0]
+    assert eig["omega_rad_s"] == pytest.approx(abs(complex(eig["real"], eig["imag"])), rel=1e-12)
+    assert eig["damping_ratio"] == pytest.approx(-eig["real"] / eig["omega_rad_s"], rel=1e-12)
+
+
+@pytest.mark.skipif(shutil.which("git") is None, reason="git is not installed: no reference")
+def test_git_commit_is_the_checkouts_head() -> None:
+    head = subprocess.run(
+        ["git", "-C", str(REPO), "rev-parse", "HEAD"], capture_output=True, text=True
+    )
+    if head.returncode != 0:
+        pytest.skip(f"not a git checkout ({head.stderr.strip()}): nothing to compare with")
+    assert provenance.git_commit(REPO / "avc_mj") == head.stdout.strip()
+
+
+def test_turbulence_table_reports_statistics_not_settling() -> None:
+    summary = {
+        "excitation": "turbulence",
+        "variants": {
+            "open_loop": {
+                "status": "completed",
+                "tip_w_m": {"rms": 0.25, "peak": 0.75, "peak_to_rms": 3.0, "psd": {}},
+                "tip_theta_rad": {"rms": 0.01},
+                "root_bending_nm": {"rms": 100.0},
+            }
+        },
+    }
+    table = format_table(summary)
+    assert "rms" in table.splitlines()[0] and "settle" not in table
+    assert "0.25" in table and "3" in table
