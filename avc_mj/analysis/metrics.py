@@ -6,7 +6,7 @@ root bending moment, patch voltages):
 * :func:`response_metrics` - peak, RMS and settling time of one signal;
 * :func:`voltage_metrics` - how much of the patch voltage limits a record uses;
 * damping identification from a free decay: :func:`identify_modes_era` (eigensystem
-  realisation with an economy SVD),
+  realisation, the SVD by the Gram-matrix route of :class:`HankelRealization`),
   :func:`identify_dominant_ls` (nonlinear least-squares fit of one damped sinusoid) and
   :func:`dominant_mode` (ERA, cross-checked by the LS fit).
 
@@ -39,7 +39,10 @@ WINDOW_ATOL_STEPS = 1e-6  # t >= t_start_s - this many sample steps counts as in
 UNIFORM_RTOL = 1e-6  # step spread below which sampling is taken as uniform as it is
 NEAR_UNIFORM_RTOL = 0.01  # step spread up to which a record is resampled onto a uniform grid
 DEFAULT_HANKEL_ROW_DIM = 300  # ERA Hankel matrix rows (block rows x channels), if not given
-DEFAULT_RANK_RTOL = 1e-10  # singular values below this x the largest are treated as zero
+DEFAULT_RANK_RTOL = 1e-7  # singular values below this x the largest are treated as zero
+# The Gram route squares the singular values: below sqrt(machine eps) ~ 1.5e-8 of the largest
+# they are round-off, so no rank test can go below this (docs/metrics.md, "ERA").
+GRAM_RANK_RTOL = 1e-7
 FFT_PAD_FACTOR = 8  # zero padding of the FFT used for the LS start frequency
 _TINY = np.finfo(float).tiny
 
@@ -268,6 +271,73 @@ class IdentifiedMode:
         )
 
 
+@dataclass(frozen=True)
+class HankelRealization:
+    """Eigensystem realisation from a block Hankel matrix, by the Gram-matrix route.
+
+    ``H0 = U Σ Vᵀ`` is never decomposed itself: the symmetric ``H0 H0ᵀ = U Σ² Uᵀ``
+    (``rows·k`` square, :func:`scipy.linalg.eigh`) gives ``U`` and ``Σ``, and
+    ``V = H0ᵀ U Σ⁻¹`` enters only through the products kept here. A 300-row Hankel matrix
+    of a 40 000-sample record costs one 300 × 300 eigenproblem instead of the SVD of a
+    300 × 40 000 matrix. The price is the squared dynamic range: singular values below
+    about ``sqrt(eps) σ_1`` (:data:`GRAM_RANK_RTOL`) are round-off.
+
+    Attributes
+    ----------
+    singular_values : ndarray, shape (rows·k,)
+        Singular values of ``H0``, largest first.
+    u : ndarray, shape (rows·k, rows·k)
+        Left singular vectors.
+    shifted : ndarray, shape (rows·k, rows·k)
+        ``Uᵀ H1 H0ᵀ U`` (``H1`` is ``H0`` shifted by one block column).
+    first_columns : ndarray, shape (rows·k, m)
+        ``Uᵀ H0[:, :m]`` (the first block column).
+    n_outputs, n_inputs : int
+        ``k`` (block height) and ``m`` (block width).
+    """
+
+    singular_values: FloatArray
+    u: FloatArray
+    shifted: FloatArray
+    first_columns: FloatArray
+    n_outputs: int
+    n_inputs: int
+
+    @classmethod
+    def from_hankel(
+        cls, h0: FloatArray, h1: FloatArray, n_outputs: int, n_inputs: int
+    ) -> HankelRealization:
+        """Realisation data of ``H0`` and its shift ``H1`` (same shape, ``k``-row blocks)."""
+        gram = h0 @ h0.T
+        eigval, u = scipy.linalg.eigh(gram)
+        eigval, u = eigval[::-1], u[:, ::-1]
+        sing = np.sqrt(np.clip(eigval, 0.0, None))
+        return cls(
+            singular_values=sing,
+            u=u,
+            shifted=u.T @ (h1 @ h0.T) @ u,
+            first_columns=u.T @ h0[:, :n_inputs],
+            n_outputs=n_outputs,
+            n_inputs=n_inputs,
+        )
+
+    def system(self, order: int) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Discrete ``(A, B, C)`` of the given order (Juang & Pappa 1985, Eq. 25).
+
+        ``A = Σ^-1/2 Uᵀ H1 V Σ^-1/2``, ``B`` the first block column of ``Σ^1/2 Vᵀ``, ``C`` the
+        first block row of ``U Σ^1/2``, all truncated to ``order`` singular values (> 0).
+        """
+        r = int(order)
+        sing = self.singular_values[:r]
+        if r < 1 or r > sing.size or not np.all(sing > 0.0):
+            raise ArgumentError("order", order, "1 .. the numerical rank of the Hankel matrix")
+        root = np.sqrt(sing)
+        a_d = self.shifted[:r, :r] / np.outer(root, root * sing)
+        b_d = self.first_columns[:r] / root[:, None]
+        c_d = self.u[: self.n_outputs, :r] * root
+        return a_d, b_d, c_d
+
+
 def identify_modes_era(
     t_s: ArrayLike,
     y: ArrayLike,
@@ -285,7 +355,8 @@ def identify_modes_era(
     ``2 n_modes`` (+1 with ``offset``; lowered to the numerical rank), discrete eigenvalues
     lambda mapped to continuous poles ``s = log(lambda) / dt``. Written out here (a dozen
     lines) rather than :func:`control.eigensys_realization`, which takes a *full* SVD of the
-    Hankel matrix: its ``cols x cols`` factor is 3 GB for a 20 000-sample record.
+    Hankel matrix: its ``cols x cols`` factor is 3 GB for a 20 000-sample record. The SVD
+    itself goes through the Gram matrix (:class:`HankelRealization`).
 
     Parameters
     ----------
@@ -305,7 +376,8 @@ def identify_modes_era(
         Block rows of the Hankel matrix (default: ``DEFAULT_HANKEL_ROW_DIM / k``, at most
         half the samples); the columns use the rest of the record.
     rank_rtol : float
-        Singular values below ``rank_rtol`` x the largest count as zero (noise-free data).
+        Singular values below ``rank_rtol`` x the largest count as zero (noise-free data);
+        never below :data:`GRAM_RANK_RTOL`.
 
     Returns
     -------
@@ -330,21 +402,18 @@ def identify_modes_era(
     cols = n - rows
     if rows * k < order or cols < order:
         raise ArgumentError("hankel_rows", rows, f"rows x {k} >= {order} and {n} - rows >= {order}")
-    rtol = _real("rank_rtol", rank_rtol)
-    # Block Hankel matrices of the Markov parameters y_j = C A^j x0 (channels scaled):
-    # H0[i k + c, j] = y_{i+j}[c], H1 the same shifted by one sample.
+    rtol = max(_real("rank_rtol", rank_rtol), GRAM_RANK_RTOL)
+    # Block Hankel matrix of the Markov parameters y_j = C A^j x0 (channels scaled):
+    # H[i k + c, j] = y_{i+j}[c]; H0 = H[:, :cols], H1 = H[:, 1:] (shifted by one sample).
     windows = np.lib.stride_tricks.sliding_window_view(yw / scale, rows, axis=0)
     hankel = windows.transpose(2, 1, 0).reshape(rows * k, n - rows + 1)
-    h0, h1 = hankel[:, :cols], hankel[:, 1:]
-    u, sing, vh = scipy.linalg.svd(h0, full_matrices=False)
+    hr = HankelRealization.from_hankel(hankel[:, :cols], hankel[:, 1:], k, 1)
+    sing = hr.singular_values
     rank = int(np.count_nonzero(sing > rtol * sing[0])) if sing[0] > 0.0 else 0
     if rank == 0:
         raise ArgumentError("y", "an all-zero decay", "a free decay with nonzero samples")
-    r = min(order, rank)
-    root = np.sqrt(sing[:r])
-    a_d = (u[:, :r].T @ h1 @ vh[:r].T) / np.outer(root, root)  # S^-1/2 U^T H1 V S^-1/2
-    c_d = u[:k, :r] * root  # first block row of U S^1/2
-    x0 = root * vh[:r, 0]  # first column of S^1/2 V^T
+    a_d, x0_col, c_d = hr.system(min(order, rank))
+    x0 = x0_col[:, 0]
     lam, vecs = scipy.linalg.eig(a_d)
     coef = (c_d @ vecs) * scipy.linalg.solve(vecs, x0)  # (k, r): y_j = sum_i coef_i lam_i^j
     keep = np.abs(lam) > 0.0

@@ -1,0 +1,704 @@
+"""Modal identification from records: ERA on free decays, covariance-driven SSI on turbulence.
+
+Both methods realise a state-space model from a block Hankel matrix of "Markov parameters"
+and differ only in what those are:
+
+* **free decay** (after a tip impact or a discrete gust): the samples themselves,
+  ``y_j = C A^j x0`` (eigensystem realisation, Juang & Pappa 1985);
+* **turbulence** (output only, the gust an unmeasured input): the output covariances
+  ``R_j = E[y_{i+j} y_iᵀ] = C A^{j-1} G`` for ``j >= 1`` (covariance-driven stochastic
+  subspace identification, Peeters & De Roeck 1999; the same as ERA on correlation
+  functions, "NExT-ERA", James, Carne & Lauffer 1993).
+
+The Hankel matrix is decomposed once (:class:`avc_mj.analysis.metrics.HankelRealization`,
+Gram-matrix route) and realised at every even order up to a maximum: the stabilisation
+diagram. The order comes from the Hankel singular values (:func:`select_order`) and the
+reported modes are the poles of the over-specified realisation that are stable in the
+diagram (:func:`stable_modes`). docs/identification.md states every rule and its numbers.
+
+Nothing here knows about wings or MuJoCo beyond the channel names ``tip_w_m`` and
+``tip_theta_rad``, used to call a mode "bending" or "torsion".
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+import zlib
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+import scipy.fft
+import scipy.linalg
+import scipy.signal
+from numpy.typing import ArrayLike, NDArray
+
+from avc_mj.analysis.metrics import GRAM_RANK_RTOL, HankelRealization
+from avc_mj.core.errors import ArgumentError
+
+FloatArray = NDArray[np.float64]
+ComplexArray = NDArray[np.complex128]
+
+# Numerical (not physical) settings; each one is explained in docs/identification.md.
+ERA_MAX_SAMPLES = 4000  # a free decay is decimated to at most this many samples
+ERA_HANKEL_ROW_DIM = 300  # Hankel rows (block rows x channels) for a free decay
+SSI_HANKEL_ROW_DIM = 600  # the same for output covariances
+ORDER_RESIDUAL_RTOL = 0.01  # order: Hankel matrix reproduced to this relative Frobenius error
+OVERSPECIFY_FACTOR = 2  # the diagram goes up to this many times the selected order,
+DIAGRAM_MIN_MAX_ORDER = 20  # and at least to this order (if the rank allows)
+SSI_MAX_ORDER = 40  # the diagram's top order for output covariances
+STABLE_LOWER_ORDERS = 2  # a stable pole has a close pole at each of the 2 orders below
+CLUSTER_RTOL = 0.02  # stable poles within 2 % (|s - s_median| / |s_median|) form one mode
+CLUSTER_MIN_FRACTION = 0.5  # ... if found at half of the orders from the selected one up
+PASSBAND_FRACTION = 0.5  # modes above this fraction of the Nyquist frequency are dropped
+MATCH_MAX_REL_DISTANCE = 0.1  # |s_id - s_model| / |s_model| beyond which no model mode matches
+FREE_DECAY_MIN_SAMPLES = 200  # a shorter window after the last input: the record is "turbulence"
+DEFAULT_NOISY_SIGNALS = ("sensor", "tip_w_m", "tip_theta_rad")  # what a test article measures
+IDENT_CHANNELS = ("tip_w_m", "tip_theta_rad", "sensor")  # channels identified from, in this order
+_BENDING, _TORSION = "tip_w_m", "tip_theta_rad"
+_TINY_ZETA = 1e-12  # guards the relative zeta difference of an undamped pole
+
+
+# ---- poles, orders, stabilisation --------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class StabilityCriteria:
+    """When a pole counts as stable against a pole of a lower order.
+
+    Attributes
+    ----------
+    omega_rtol : float
+        Relative difference in omega.
+    zeta_rtol, zeta_atol : float
+        Allowed difference in zeta: ``zeta_rtol * zeta + zeta_atol``.
+    mac_min : float
+        Smallest MAC of the two shapes.
+    """
+
+    omega_rtol: float
+    zeta_rtol: float
+    zeta_atol: float
+    mac_min: float
+
+
+#: Free decays (deterministic data): 1 % in omega, 5 % in zeta, MAC 0.9.
+ERA_STABILITY = StabilityCriteria(0.01, 0.05, 0.0, 0.9)
+#: Output covariances carry a statistical error, so orders scatter more: 2 % in omega,
+#: 20 % + 0.002 in zeta (a lightly damped mode's zeta scatters in absolute terms), MAC 0.8.
+SSI_STABILITY = StabilityCriteria(0.02, 0.20, 0.002, 0.8)
+
+
+@dataclass(frozen=True)
+class Pole:
+    """One pole (of a complex pair: Im s > 0) of a realisation at one model order.
+
+    Attributes
+    ----------
+    order : int
+        Model order (state dimension) of the realisation.
+    pole : complex
+        Continuous-time pole ``s = log(lambda) / dt`` [1/s].
+    shape : ndarray of complex, shape (k,)
+        ``C psi`` in the scaled channels (each channel divided by its standard deviation),
+        unit norm, largest entry real and positive.
+    stable : bool
+        Stable in the diagram (see :func:`mark_stable`).
+    """
+
+    order: int
+    pole: complex
+    shape: ComplexArray
+    stable: bool = False
+
+    @property
+    def omega_rad_s(self) -> float:
+        """Undamped natural frequency |s| [rad/s]."""
+        return abs(self.pole)
+
+    @property
+    def damping_ratio(self) -> float:
+        """-Re s / |s|."""
+        return -self.pole.real / abs(self.pole)
+
+
+def mac(a: ArrayLike, b: ArrayLike) -> float:
+    """Modal assurance criterion |aᴴb|² / (aᴴa bᴴb) of two complex shapes (Allemang 2003)."""
+    u, v = np.asarray(a, dtype=complex), np.asarray(b, dtype=complex)
+    den = float(np.real(np.vdot(u, u) * np.vdot(v, v)))
+    return float(abs(np.vdot(u, v)) ** 2 / den) if den > 0.0 else 0.0
+
+
+def poles_at_order(hr: HankelRealization, order: int, dt_s: float) -> list[Pole]:
+    """Oscillatory poles (Im s > 0) of the order-``order`` realisation, lowest |s| first."""
+    a_d, _, c_d = hr.system(order)
+    lam, vecs = scipy.linalg.eig(a_d)
+    out = []
+    for i in np.flatnonzero((lam.imag > 0.0) & (np.abs(lam) > 0.0)):
+        shape = c_d @ vecs[:, i]
+        j = int(np.argmax(np.abs(shape)))
+        norm = np.linalg.norm(shape)
+        if norm == 0.0:
+            continue
+        shape = shape * (abs(shape[j]) / shape[j]) / norm
+        out.append(Pole(order, complex(np.log(lam[i]) / dt_s), shape))
+    return sorted(out, key=lambda p: p.omega_rad_s)
+
+
+def select_order(singular_values: ArrayLike, residual_rtol: float = ORDER_RESIDUAL_RTOL) -> int:
+    """Model order from the Hankel singular values: the smallest even ``n`` with
+    ``sqrt(sum_{i>n} s_i^2 / sum_i s_i^2) <= residual_rtol``.
+
+    That is the smallest rank-``n`` truncation that reproduces the Hankel matrix to a
+    relative Frobenius error of ``residual_rtol`` (Eckart-Young): what the realised model
+    leaves of the data is below that fraction of its RMS. Odd counts are rounded up (modes
+    come in complex pairs).
+    """
+    sv = np.asarray(singular_values, dtype=float)
+    tol = float(residual_rtol)
+    if sv.ndim != 1 or sv.size == 0 or not np.all(np.isfinite(sv)) or sv[0] <= 0.0:
+        raise ArgumentError("singular_values", f"shape {sv.shape}", "finite, largest > 0")
+    if not 0.0 < tol < 1.0:
+        raise ArgumentError("residual_rtol", residual_rtol, "a fraction in (0, 1)")
+    energy = sv**2
+    tail = np.sqrt(np.clip(1.0 - np.cumsum(energy) / energy.sum(), 0.0, None))
+    n = int(np.argmax(tail <= tol)) + 1 if np.any(tail <= tol) else sv.size
+    return min(n + (n % 2), sv.size - (sv.size % 2))
+
+
+def mark_stable(
+    diagram: dict[int, list[Pole]], criteria: StabilityCriteria = ERA_STABILITY
+) -> dict[int, list[Pole]]:
+    """Flag the poles that are stable: at each of the :data:`STABLE_LOWER_ORDERS` orders
+    below there is a pole close to it by ``criteria``."""
+    orders = sorted(diagram)
+    out: dict[int, list[Pole]] = {}
+    for idx, n in enumerate(orders):
+        lower = orders[max(0, idx - STABLE_LOWER_ORDERS) : idx]
+        marked = []
+        for p in diagram[n]:
+            ok = len(lower) == STABLE_LOWER_ORDERS and all(
+                any(_close(p, q, criteria) for q in diagram[m]) for m in lower
+            )
+            marked.append(replace(p, stable=ok))
+        out[n] = marked
+    return out
+
+
+def _close(p: Pole, q: Pole, c: StabilityCriteria) -> bool:
+    dw = abs(p.omega_rad_s - q.omega_rad_s) / p.omega_rad_s
+    dz = abs(p.damping_ratio - q.damping_ratio)
+    ok_zeta = dz <= c.zeta_rtol * abs(p.damping_ratio) + c.zeta_atol
+    return dw <= c.omega_rtol and ok_zeta and mac(p.shape, q.shape) >= c.mac_min
+
+
+def cluster_modes(diagram: dict[int, list[Pole]], from_order: int) -> list[Pole]:
+    """Physical modes: clusters of stable poles over the orders ``>= from_order``.
+
+    Stable, decaying, oscillatory poles of those orders are sorted by omega and grouped
+    greedily: a pole joins the current group if ``|s - s_med| / |s_med| <=``
+    :data:`CLUSTER_RTOL` (``s_med`` the group's median pole). A group found at no fewer than
+    :data:`CLUSTER_MIN_FRACTION` of the orders is a mode; it is represented by its member
+    closest to the median omega and zeta (so the estimate does not hang on one order).
+    """
+    orders = [n for n in sorted(diagram) if n >= from_order]
+    if not orders:
+        return []
+    poles = sorted(
+        (p for n in orders for p in diagram[n] if p.stable and 0.0 < p.damping_ratio < 1.0),
+        key=lambda p: p.omega_rad_s,
+    )
+    groups: list[list[Pole]] = []
+    for p in poles:
+        if groups:
+            g = groups[-1]
+            med = complex(np.median([q.pole.real for q in g]), np.median([q.pole.imag for q in g]))
+            if abs(p.pole - med) / abs(med) <= CLUSTER_RTOL:
+                g.append(p)
+                continue
+        groups.append([p])
+    modes = []
+    for g in groups:
+        if len({p.order for p in g}) < CLUSTER_MIN_FRACTION * len(orders):
+            continue
+        w_med = float(np.median([p.omega_rad_s for p in g]))
+        z_med = float(np.median([p.damping_ratio for p in g]))
+        best = min(
+            g,
+            key=lambda p: (
+                abs(p.omega_rad_s - w_med) / w_med
+                + abs(p.damping_ratio - z_med) / max(z_med, _TINY_ZETA)
+            ),
+        )
+        modes.append(replace(best, pole=complex(-z_med * w_med, w_med * math.sqrt(1 - z_med**2))))
+    return modes
+
+
+# ---- Markov parameters of the two kinds of record -----------------------------------------
+
+
+def _uniform_dt(t: FloatArray) -> float:
+    steps = np.diff(t)
+    step = float(np.median(steps))
+    if not np.all(np.isfinite(t)) or step <= 0.0 or np.max(np.abs(steps - step)) > 1e-6 * step:
+        raise ArgumentError("t_s", "non-uniform or non-increasing", "uniformly sampled times")
+    return step
+
+
+def decimate(y: FloatArray, factor: int) -> FloatArray:
+    """Low-pass (zero-phase FIR, :func:`scipy.signal.decimate`) and keep every ``factor``-th
+    sample, in stages of at most 10 where ``factor`` factorises so (scipy's advice)."""
+    out = np.asarray(y, dtype=float)
+    left = _positive_int("factor", factor)
+    while left > 1:
+        q = next((d for d in range(10, 1, -1) if left % d == 0), left)
+        out = scipy.signal.decimate(out, q, ftype="fir", zero_phase=True, axis=0)
+        left //= q
+    return out
+
+
+def output_covariances(y: ArrayLike, max_lag: int) -> FloatArray:
+    """Unbiased output covariances ``R_j = (1/(n-j)) sum_i y_{i+j} y_iᵀ``, j = 0..max_lag.
+
+    By FFT (:mod:`scipy.fft`, zero padded to avoid circular wrap). Returns shape
+    ``(max_lag + 1, k, k)``; ``R_j[a, b]`` pairs channel a at the later time with b.
+    """
+    ya = np.asarray(y, dtype=float)
+    n, k = ya.shape
+    if not 1 <= max_lag < n:
+        raise ArgumentError("max_lag", max_lag, f"1 <= max_lag < {n} samples")
+    nfft = scipy.fft.next_fast_len(n + max_lag + 1)
+    spec = scipy.fft.rfft(ya, nfft, axis=0)
+    out = np.empty((max_lag + 1, k, k))
+    counts = (n - np.arange(max_lag + 1))[:, None]
+    for b in range(k):
+        corr = scipy.fft.irfft(spec * np.conj(spec[:, [b]]), nfft, axis=0)[: max_lag + 1]
+        out[:, :, b] = corr / counts
+    return out
+
+
+def block_hankel(markov: FloatArray, rows: int) -> tuple[FloatArray, FloatArray]:
+    """``H0`` (block (i, j) = ``M_{i+j}``) and ``H1`` (``M_{i+j+1}``) of Markov parameters
+    ``markov`` of shape (L, k, m), ``rows`` block rows and ``L - rows`` block columns."""
+    n_lag, k, m = markov.shape
+    cols = n_lag - rows
+    if rows < 1 or cols < 1:
+        raise ArgumentError("rows", rows, f"1 <= rows < {n_lag} Markov parameters")
+    flat = markov.transpose(1, 0, 2).reshape(k, n_lag * m)  # [M_0 M_1 ...] side by side
+    h = np.vstack([flat[:, i * m : (i + cols + 1) * m] for i in range(rows)])
+    return h[:, : cols * m], h[:, m:]
+
+
+# ---- identification ---------------------------------------------------------------------
+
+
+@dataclass
+class Identification:
+    """Result of :func:`identify_free_decay` or :func:`identify_output_only`.
+
+    Attributes
+    ----------
+    method : str
+        ``"era"`` (free decay) or ``"ssi"`` (covariance-driven, output only).
+    channels : list of str
+        Channel names (columns of the data).
+    dt_s : float
+        Sample step of the identified data (after decimation).
+    t_start_s : float
+        Start of the data window [s].
+    singular_values : ndarray
+        Hankel singular values, largest first.
+    selected_order : int
+        Order from the singular values (:func:`select_order`).
+    max_order : int
+        Top order of the diagram; the modes come from the orders ``selected_order ..
+        max_order``.
+    diagram : dict of int to list of Pole
+        Poles at every even order 2 .. max (the stabilisation diagram), stable ones flagged.
+    channel_scale : ndarray, shape (k,)
+        Standard deviation each channel was divided by (unit of the channel).
+    modes : list of Pole
+        The clusters of stable poles (:func:`cluster_modes`) below
+        :data:`PASSBAND_FRACTION` of Nyquist, lowest first.
+    """
+
+    method: str
+    channels: list[str]
+    dt_s: float
+    t_start_s: float
+    singular_values: FloatArray
+    selected_order: int
+    max_order: int
+    channel_scale: FloatArray
+    diagram: dict[int, list[Pole]] = field(default_factory=dict)
+    modes: list[Pole] = field(default_factory=list)
+
+    @property
+    def nyquist_rad_s(self) -> float:
+        """pi / dt [rad/s]."""
+        return math.pi / self.dt_s
+
+    def kind(self, pole: Pole, twist_length_m: float | None) -> str:
+        """``"torsion"`` if the mode moves the tip more by twist than by deflection,
+        ``|theta| * twist_length_m > |w|`` in the mode's physical shape, else ``"bending"``;
+        ``"mode"`` without a length or without the ``tip_w_m``/``tip_theta_rad`` channels.
+
+        ``twist_length_m`` is the lever arm that turns tip twist into displacement, e.g.
+        the chord's half (the leading edge's travel about a mid-chord elastic axis).
+        """
+        if twist_length_m is None or _BENDING not in self.channels:
+            return "mode"
+        if _TORSION not in self.channels:
+            return "mode"
+        iw, ith = self.channels.index(_BENDING), self.channels.index(_TORSION)
+        w = abs(pole.shape[iw]) * self.channel_scale[iw]
+        th = abs(pole.shape[ith]) * self.channel_scale[ith]
+        return "torsion" if th * float(twist_length_m) > w else "bending"
+
+
+def _realize(
+    markov: FloatArray,
+    rows: int,
+    dt_s: float,
+    *,
+    method: str,
+    channels: list[str],
+    t_start_s: float,
+    scale: FloatArray,
+    residual_rtol: float,
+    max_order: int | None,
+    criteria: StabilityCriteria,
+) -> Identification:
+    h0, h1 = block_hankel(markov, rows)
+    hr = HankelRealization.from_hankel(h0, h1, markov.shape[1], markov.shape[2])
+    sv = hr.singular_values
+    rank = int(np.count_nonzero(sv > GRAM_RANK_RTOL * sv[0]))
+    rank -= rank % 2
+    if rank < 2:
+        raise ArgumentError("y", "a record without oscillation", "an oscillating response")
+    chosen = min(select_order(sv[:rank], residual_rtol), rank)
+    if max_order is None:
+        top = max(OVERSPECIFY_FACTOR * chosen, DIAGRAM_MIN_MAX_ORDER)
+    else:
+        top = _positive_int("max_order", max_order)
+    top = min(max(top, chosen), rank)
+    diagram = {n: poles_at_order(hr, n, dt_s) for n in range(2, top + 1, 2)}
+    diagram = mark_stable(diagram, criteria)
+    ident = Identification(method, channels, dt_s, t_start_s, sv, chosen, top, scale, diagram)
+    limit = PASSBAND_FRACTION * ident.nyquist_rad_s
+    ident.modes = [p for p in cluster_modes(diagram, chosen) if p.omega_rad_s <= limit]
+    return ident
+
+
+def _channels(y: ArrayLike, names: Sequence[str] | None) -> tuple[FloatArray, list[str]]:
+    ya = np.asarray(y, dtype=float)
+    if ya.ndim == 1:
+        ya = ya[:, None]
+    if ya.ndim != 2 or ya.shape[1] == 0:
+        raise ArgumentError("y", f"shape {np.shape(y)}", "(n,) or (n, k)")
+    if not np.all(np.isfinite(ya)):
+        raise ArgumentError("y", "non-finite samples", "finite samples")
+    labels = list(names) if names is not None else [f"y[{i}]" for i in range(ya.shape[1])]
+    if len(labels) != ya.shape[1]:
+        raise ArgumentError("channels", labels, f"{ya.shape[1]} names")
+    return ya, labels
+
+
+def _positive_int(name: str, value: Any) -> int:
+    if not isinstance(value, numbers.Integral) or isinstance(value, bool) or value < 1:
+        raise ArgumentError(name, value, "an integer >= 1")
+    return int(value)
+
+
+def identify_free_decay(
+    t_s: ArrayLike,
+    y: ArrayLike,
+    *,
+    t_start_s: float = 0.0,
+    channels: Sequence[str] | None = None,
+    max_samples: int = ERA_MAX_SAMPLES,
+    hankel_row_dim: int = ERA_HANKEL_ROW_DIM,
+    residual_rtol: float = ORDER_RESIDUAL_RTOL,
+    max_order: int | None = None,
+) -> Identification:
+    """Modes of a free decay by ERA, order from the Hankel singular values.
+
+    The whole record is decimated (so the filter has no edge at the release) to at most
+    ``max_samples`` samples in the window ``t >= t_start_s`` plus the filter's half length;
+    each channel is scaled by its standard deviation in the window.
+
+    Parameters
+    ----------
+    t_s : array_like, shape (n,)
+        Uniform sample times [s].
+    y : array_like, shape (n,) or (n, k)
+        Channels of the free response (any units).
+    t_start_s : float
+        Release time [s]: no input acts after it.
+    channels : sequence of str, optional
+        Channel names (``tip_w_m`` and ``tip_theta_rad`` let modes be called bending or
+        torsion).
+    max_samples, hankel_row_dim, residual_rtol, max_order
+        Decimation budget, Hankel rows (block rows x channels), order rule tolerance
+        (:func:`select_order`) and the diagram's top order (default: twice the selected
+        order, at least :data:`DIAGRAM_MIN_MAX_ORDER`).
+    """
+    t = np.asarray(t_s, dtype=float)
+    ya, labels = _channels(y, channels)
+    if t.ndim != 1 or t.size != ya.shape[0] or t.size < 4:
+        raise ArgumentError("t_s", f"shape {t.shape}", f"({ya.shape[0]},), >= 4 samples")
+    dt = _uniform_dt(t)
+    inside = t >= float(t_start_s) - 1e-6 * dt
+    n_win = int(np.count_nonzero(inside))
+    if n_win < FREE_DECAY_MIN_SAMPLES:
+        raise ArgumentError("t_start_s", t_start_s, f">= {FREE_DECAY_MIN_SAMPLES} samples after")
+    q = max(1, n_win // _positive_int("max_samples", max_samples))
+    yd = decimate(ya, q) if q > 1 else ya
+    td = t[::q][: yd.shape[0]]
+    edge = (20 * q + 1) * dt if q > 1 else 0.0  # scipy's FIR has 20 q + 1 taps (half each side)
+    keep = td >= float(t_start_s) + edge / 2.0 - 1e-6 * dt
+    yw = yd[keep]
+    scale = yw.std(axis=0)
+    scale[scale == 0.0] = 1.0
+    k = yw.shape[1]
+    rows = min(math.ceil(_positive_int("hankel_row_dim", hankel_row_dim) / k), yw.shape[0] // 2)
+    markov = (yw / scale)[:, :, None]
+    return _realize(
+        markov,
+        rows,
+        dt * q,
+        method="era",
+        channels=labels,
+        t_start_s=float(td[keep][0]),
+        scale=scale,
+        residual_rtol=residual_rtol,
+        max_order=max_order,
+        criteria=ERA_STABILITY,
+    )
+
+
+def identify_output_only(
+    t_s: ArrayLike,
+    y: ArrayLike,
+    *,
+    channels: Sequence[str] | None = None,
+    t_start_s: float = 0.0,
+    difference: bool = True,
+    decimation: int = 1,
+    hankel_row_dim: int = SSI_HANKEL_ROW_DIM,
+    residual_rtol: float = ORDER_RESIDUAL_RTOL,
+    max_order: int | None = SSI_MAX_ORDER,
+) -> Identification:
+    """Modes of a response to an unmeasured random input, by covariance-driven SSI.
+
+    The channels are detrended (mean removed), optionally differenced once, scaled to unit
+    standard deviation; their covariances ``R_1 .. R_{2 p}`` (``p`` block rows, all channels
+    as references) form the block Hankel matrix (``R_0`` is left out: it holds the
+    measurement noise). A fixed filter on the outputs leaves the system's poles where they
+    are; the first difference whitens turbulence whose spectrum falls as 1/omega^2 at the
+    structural frequencies (Dryden and von Karman far above V/L), so that the covariances are
+    not dominated by the quasi-static drift.
+
+    Parameters
+    ----------
+    t_s, y, channels
+        As for :func:`identify_free_decay`.
+    t_start_s : float
+        Samples before it are left out (a start transient).
+    difference : bool
+        Difference the outputs once (see above).
+    decimation : int
+        Keep every ``decimation``-th sample after a zero-phase low-pass.
+    hankel_row_dim, residual_rtol, max_order
+        Hankel rows (block rows x channels) and as for :func:`identify_free_decay`.
+    """
+    t = np.asarray(t_s, dtype=float)
+    ya, labels = _channels(y, channels)
+    if t.ndim != 1 or t.size != ya.shape[0] or t.size < 4:
+        raise ArgumentError("t_s", f"shape {t.shape}", f"({ya.shape[0]},), >= 4 samples")
+    dt = _uniform_dt(t)
+    q = _positive_int("decimation", decimation)
+    inside = t >= float(t_start_s) - 1e-6 * dt
+    yw = ya[inside]
+    if q > 1:
+        yw = decimate(yw, q)
+    yw = yw - yw.mean(axis=0)
+    if difference:
+        yw = np.diff(yw, axis=0)
+    scale = yw.std(axis=0)
+    scale[scale == 0.0] = 1.0
+    yw = yw / scale
+    k = yw.shape[1]
+    rows = math.ceil(_positive_int("hankel_row_dim", hankel_row_dim) / k)
+    if 2 * rows + 1 >= yw.shape[0] // 4:
+        raise ArgumentError("y", f"{yw.shape[0]} samples", f">= {8 * rows + 8} for {rows} rows")
+    cov = output_covariances(yw, 2 * rows + 1)
+    return _realize(
+        cov[1:],
+        rows,
+        dt * q,
+        method="ssi",
+        channels=labels,
+        t_start_s=float(t[inside][0]),
+        scale=scale,
+        residual_rtol=residual_rtol,
+        max_order=max_order,
+        criteria=SSI_STABILITY,
+    )
+
+
+# ---- matching to a linear model -----------------------------------------------------------
+
+
+def match_modes(modes: Iterable[Pole], eigenvalues: ArrayLike) -> list[tuple[Pole, complex | None]]:
+    """Each identified mode with the nearest model eigenvalue (Im > 0) in relative distance
+    ``|s - s_model| / |s_model|``, or None beyond :data:`MATCH_MAX_REL_DISTANCE`."""
+    lam = np.asarray(eigenvalues, dtype=complex).ravel()
+    lam = lam[lam.imag > 0.0]
+    out: list[tuple[Pole, complex | None]] = []
+    for p in modes:
+        if lam.size == 0:
+            out.append((p, None))
+            continue
+        dist = np.abs(p.pole - lam) / np.abs(lam)
+        i = int(np.argmin(dist))
+        out.append((p, complex(lam[i]) if dist[i] <= MATCH_MAX_REL_DISTANCE else None))
+    return out
+
+
+def modes_table(
+    ident: Identification, eigenvalues: ArrayLike | None, twist_length_m: float | None = None
+) -> list[dict[str, Any]]:
+    """The ``modes`` list of the ``identify --json`` output (kinds: :meth:`Identification.kind`)."""
+    pairs = match_modes(ident.modes, [] if eigenvalues is None else eigenvalues)
+    rows = []
+    for p, s in pairs:
+        row: dict[str, Any] = {
+            "omega_rad_s": p.omega_rad_s,
+            "damping_ratio": p.damping_ratio,
+            "model_omega_rad_s": None if s is None else abs(s),
+            "model_damping_ratio": None if s is None else -s.real / abs(s),
+            "kind": ident.kind(p, twist_length_m),
+        }
+        if s is not None:
+            row["omega_rel_diff"] = (p.omega_rad_s - abs(s)) / abs(s)
+            row["damping_rel_diff"] = (p.damping_ratio + s.real / abs(s)) / (-s.real / abs(s))
+        rows.append(row)
+    return rows
+
+
+def first_of_kind(rows: Sequence[Mapping[str, Any]], kind: str) -> Mapping[str, Any] | None:
+    """The lowest-frequency row of ``kind`` ("bending"/"torsion") in :func:`modes_table`."""
+    found = [r for r in rows if r["kind"] == kind]
+    return min(found, key=lambda r: r["omega_rad_s"]) if found else None
+
+
+# ---- records ------------------------------------------------------------------------------
+
+
+def add_measurement_noise(
+    arrays: Mapping[str, np.ndarray],
+    snr_db: float,
+    seed: int,
+    signals: Sequence[str] = DEFAULT_NOISY_SIGNALS,
+) -> dict[str, np.ndarray]:
+    """Recorded measurements with seeded white Gaussian noise at a signal-to-noise ratio.
+
+    Each channel ``c`` of every array whose key ends in one of ``signals`` (``"sensor"``
+    or ``"VARIANT/sensor"``) gets independent noise of standard deviation
+    ``std(x_c) * 10**(-snr_db / 20)``: the ratio of the channel's variance (its power about
+    the mean) to the noise power is ``snr_db`` dB. The stream of each key is seeded by
+    ``(seed, crc32(key))``, so a key's noise does not depend on which other keys are given.
+    Other arrays are passed through unchanged (the commanded voltages and the gust stay as
+    the controller and the scenario made them).
+
+    Parameters
+    ----------
+    arrays : mapping of str to ndarray
+        Record arrays, e.g. the contents of ``timeseries.npz``.
+    snr_db : float
+        Signal-to-noise ratio [dB], finite.
+    seed : int
+        Seed (>= 0).
+    signals : sequence of str
+        Signal names (the last ``/`` part of a key) that receive noise.
+    """
+    if not isinstance(snr_db, numbers.Real) or isinstance(snr_db, bool):
+        raise ArgumentError("snr_db", snr_db, "a finite number of dB")
+    if not math.isfinite(snr_db):
+        raise ArgumentError("snr_db", snr_db, "a finite number of dB")
+    if not isinstance(seed, numbers.Integral) or isinstance(seed, bool) or seed < 0:
+        raise ArgumentError("seed", seed, "an integer >= 0")
+    names = set(signals)
+    out: dict[str, np.ndarray] = {}
+    for key, value in arrays.items():
+        if key.rsplit("/", 1)[-1] not in names:
+            out[key] = value
+            continue
+        x = np.asarray(value, dtype=float)
+        rng = np.random.default_rng([int(seed), zlib.crc32(key.encode("utf-8"))])
+        sigma = x.std(axis=0) * 10.0 ** (-float(snr_db) / 20.0)
+        out[key] = x + sigma * rng.standard_normal(x.shape)
+    return out
+
+
+def free_decay_start(arrays: Mapping[str, np.ndarray], variant: str) -> float | None:
+    """First sample time after the last nonzero recorded input (tip force, gust) of a
+    variant; None when an input acts until the end (turbulence) or leaves too little."""
+    t = np.asarray(arrays[f"{variant}/t_s"], dtype=float)
+    last = -1
+    for sig in ("tip_force_n", "gust_w_m_s"):
+        x = arrays.get(f"{variant}/{sig}")
+        if x is not None:
+            nz = np.flatnonzero(np.any(np.reshape(x, (t.size, -1)) != 0.0, axis=1))
+            if nz.size:
+                last = max(last, int(nz[-1]))
+    start = last + 1
+    if t.size - start < FREE_DECAY_MIN_SAMPLES:
+        return None
+    return float(t[start])
+
+
+def record_channels(
+    arrays: Mapping[str, np.ndarray], variant: str
+) -> tuple[FloatArray, FloatArray, list[str]]:
+    """``(t_s, y, names)`` of the identified channels (:data:`IDENT_CHANNELS`) of a variant;
+    a multi-channel signal ``sensor`` gives ``sensor[0]``, ``sensor[1]``, ..."""
+    key = f"{variant}/t_s"
+    if key not in arrays:
+        have = sorted({k.split("/", 1)[0] for k in arrays if k.endswith("/t_s")})
+        raise ArgumentError("variant", variant, f"one of {have}")
+    t = np.asarray(arrays[key], dtype=float)
+    cols, names = [], []
+    for sig in IDENT_CHANNELS:
+        x = arrays.get(f"{variant}/{sig}")
+        if x is None:
+            continue
+        x2 = np.reshape(np.asarray(x, dtype=float), (t.size, -1))
+        for c in range(x2.shape[1]):
+            cols.append(x2[:, c])
+            names.append(sig if x2.shape[1] == 1 and sig != "sensor" else f"{sig}[{c}]")
+    if not cols:
+        raise ArgumentError("variant", variant, f"a record with one of {IDENT_CHANNELS}")
+    return t, np.column_stack(cols), names
+
+
+def identify_variant(arrays: Mapping[str, np.ndarray], variant: str) -> Identification:
+    """ERA on the free decay if the record has one (:func:`free_decay_start`), else SSI."""
+    t, y, names = record_channels(arrays, variant)
+    t0 = free_decay_start(arrays, variant)
+    if t0 is not None:
+        return identify_free_decay(t, y, t_start_s=t0, channels=names)
+    return identify_output_only(t, y, channels=names)
+
+
+def model_eigenvalues(summary_variant: Mapping[str, Any]) -> ComplexArray | None:
+    """The variant's linear eigenvalues from ``summary.json``: closed loop if given, else
+    open loop; None when the summary has neither."""
+    lin = summary_variant.get("linear_eigenvalues") or {}
+    pairs = lin.get("closed_loop") or lin.get("open_loop")
+    if not pairs:
+        return None
+    return np.array([complex(re, im) for re, im in pairs])
