@@ -46,8 +46,8 @@ ERA_MAX_SAMPLES = 4000  # a free decay is decimated to at most this many samples
 ERA_HANKEL_ROW_DIM = 300  # Hankel rows (block rows x channels) for a free decay
 SSI_HANKEL_ROW_DIM = 600  # the same for output covariances
 ORDER_RESIDUAL_RTOL = 0.01  # order: Hankel matrix reproduced to this relative Frobenius error
-OVERSPECIFY_FACTOR = 2  # the diagram goes up to this many times the selected order,
-DIAGRAM_MIN_MAX_ORDER = 20  # and at least to this order (if the rank allows)
+OVERSPECIFY_FACTOR = 3  # the diagram goes up to this many times the selected order,
+DIAGRAM_MIN_MAX_ORDER = 30  # and at least to this order (if the rank allows)
 SSI_MAX_ORDER = 40  # the diagram's top order for output covariances
 STABLE_LOWER_ORDERS = 2  # a stable pole has a close pole at each of the 2 orders below
 CLUSTER_RTOL = 0.02  # stable poles within 2 % (|s - s_median| / |s_median|) form one mode
@@ -383,12 +383,16 @@ def _realize(
         top = max(OVERSPECIFY_FACTOR * chosen, DIAGRAM_MIN_MAX_ORDER)
     else:
         top = _positive_int("max_order", max_order)
+    exact = rank < top  # numerically exact data of order `rank`: nothing above it to compare
     top = min(max(top, chosen), rank)
     diagram = {n: poles_at_order(hr, n, dt_s) for n in range(2, top + 1, 2)}
     diagram = mark_stable(diagram, criteria)
+    if exact:  # the realisation at the full rank reproduces the data: its poles are the modes
+        diagram[top] = [replace(p, stable=True) for p in diagram[top]]
     ident = Identification(method, channels, dt_s, t_start_s, sv, chosen, top, scale, diagram)
     limit = PASSBAND_FRACTION * ident.nyquist_rad_s
-    ident.modes = [p for p in cluster_modes(diagram, chosen) if p.omega_rad_s <= limit]
+    found = cluster_modes(diagram, top if exact else chosen)
+    ident.modes = [p for p in found if p.omega_rad_s <= limit]
     return ident
 
 

@@ -75,10 +75,10 @@ def twist_length_m(summary: dict[str, Any], variant: str) -> float | None:
 
     try:
         scenario = load_scenario(summary["source"])
-        match = [v for v in scenario.variants if v.name == variant]
-        wing = scenario.wing_for(match[0]) if match else scenario.wing
+        match = [v for v in scenario.variants if v.name == variant] or list(scenario.variants)
+        wing = scenario.wing_for(match[0])
         sec = wing.structure.section_at(wing.span_m)
-    except (AvcMjError, KeyError, OSError, AttributeError):
+    except (AvcMjError, KeyError, IndexError, OSError):
         return None
     return sec.chord_m * max(sec.elastic_axis_chord, 1.0 - sec.elastic_axis_chord)
 
@@ -89,7 +89,11 @@ def identify_run_variant(
     """The ``--json`` object of one variant and its identification."""
     entry = summary.get("variants", {}).get(variant, {})
     ident = idt.identify_variant(arrays, variant)
-    eigs = idt.model_eigenvalues(entry)
+    closed = entry.get("controller") not in (None, "none")
+    lin = entry.get("linear_eigenvalues") or {}
+    # a closed loop is compared only with closed-loop eigenvalues (rate feedback has none)
+    model = "closed_loop" if lin.get("closed_loop") else (None if closed else "open_loop")
+    eigs = idt.model_eigenvalues(entry) if model is not None else None
     out: dict[str, Any] = {
         "variant": variant,
         "method": ident.method,
@@ -98,14 +102,11 @@ def identify_run_variant(
         "dt_s": ident.dt_s,
         "t_start_s": ident.t_start_s,
         "channels": ident.channels,
-        "model": "closed_loop"
-        if "closed_loop" in entry.get("linear_eigenvalues", {})
-        else ("open_loop" if eigs is not None else None),
+        "model": model if eigs is not None else None,
         "modes": idt.modes_table(ident, eigs, twist_length_m(summary, variant)),
     }
     volts = arrays.get(f"{variant}/voltage_v")
-    closed = entry.get("controller") not in (None, "none") and volts is not None
-    if closed and np.any(np.asarray(volts) != 0.0):
+    if closed and volts is not None and np.any(np.asarray(volts) != 0.0):
         out["structure"] = structure_from_record(arrays, variant).as_dict()
     return out, ident
 
@@ -120,7 +121,8 @@ def format_variant(result: dict[str, Any]) -> str:
         f"variant {result['variant']}: {result['method'].upper()} from t = "
         f"{result['t_start_s']:.6g} s (dt {result['dt_s']:.3g} s, {len(result['channels'])} "
         f"channels), order {result['order']} from the Hankel singular values "
-        f"(diagram to {result['max_order']}), model: {result['model']}"
+        f"(diagram to {result['max_order']}), linear model: "
+        f"{result['model'] or 'none in the summary'}"
     )
     cols = f"  {'kind':<8} {'omega rad/s':>12} {'zeta':>8} {'model omega':>12} {'model zeta':>10}"
     lines = [head, cols + f" {'d omega %':>9} {'d zeta %':>9}"]
