@@ -383,7 +383,9 @@ def _realize(
         top = max(OVERSPECIFY_FACTOR * chosen, DIAGRAM_MIN_MAX_ORDER)
     else:
         top = _positive_int("max_order", max_order)
-    exact = rank < top  # numerically exact data of order `rank`: nothing above it to compare
+    # numerically exact data (closed-form signals): the rank is about the selected order and
+    # there are no orders above it to compare with
+    exact = rank < top and rank <= chosen + 2
     top = min(max(top, chosen), rank)
     diagram = {n: poles_at_order(hr, n, dt_s) for n in range(2, top + 1, 2)}
     diagram = mark_stable(diagram, criteria)
