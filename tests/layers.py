@@ -6,7 +6,8 @@ models never import each other: that is what makes them two checks of the same p
 
     cli
     runs
-    analysis | results
+    results
+    analysis
     bridge
     modal | mj
     physics
@@ -30,7 +31,8 @@ PACKAGE = "avc_mj"
 LAYERS: list[tuple[str, ...]] = [
     ("cli",),
     ("runs",),
-    ("analysis", "results"),
+    ("results",),
+    ("analysis",),
     ("bridge",),
     ("modal", "mj"),
     ("physics",),

@@ -63,3 +63,24 @@ def test_turbulence_table_reports_statistics_not_settling() -> None:
     table = format_table(summary)
     assert "rms" in table.splitlines()[0] and "settle" not in table
     assert "0.25" in table and "3" in table
+
+
+def test_recorded_sensor_noise_has_the_asked_snr_and_leaves_the_loop_alone(tmp_path) -> None:
+    """``[outputs] sensor_noise_snr_db = 20``: the recorded sensor signals differ from the
+    noiseless run by noise of 10 % of each channel's standard deviation (20 dB, to the
+    sampling scatter of ~600 samples, 15 %), the voltages not at all."""
+    import numpy as np
+
+    path = _one_variant(tmp_path, duration=1.5)
+    clean = run_scenario(load_scenario(path), tmp_path / "a", rerun=False, progress=False)
+    text = path.read_text().replace("[outputs]\n", "[outputs]\nsensor_noise_snr_db = 20.0\n")
+    path.write_text(text)
+    noisy = run_scenario(load_scenario(path), tmp_path / "b", rerun=False, progress=False)
+    a = np.load(clean.out_dir / "timeseries.npz")
+    b = np.load(noisy.out_dir / "timeseries.npz")
+    x, y = a["pd/sensor"], b["pd/sensor"]
+    ratio = np.std(y - x, axis=0) / np.std(x, axis=0)
+    np.testing.assert_allclose(ratio, 0.1, rtol=0.15)
+    np.testing.assert_array_equal(a["pd/voltage_v"], b["pd/voltage_v"])
+    summary = json.loads((noisy.out_dir / "summary.json").read_text())
+    assert summary["recorded_sensor_noise_snr_db"] == 20.0

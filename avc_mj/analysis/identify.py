@@ -704,7 +704,9 @@ def model_eigenvalues(summary_variant: Mapping[str, Any]) -> ComplexArray | None
     """The variant's linear eigenvalues from ``summary.json``: closed loop if given, else
     open loop; None when the summary has neither."""
     lin = summary_variant.get("linear_eigenvalues") or {}
-    pairs = lin.get("closed_loop") or lin.get("open_loop")
-    if not pairs:
+    entries = lin.get("closed_loop") or lin.get("open_loop")
+    if not entries:
         return None
-    return np.array([complex(re, im) for re, im in pairs])
+    return np.array(
+        [complex(e["real"], e["imag"]) if isinstance(e, Mapping) else complex(*e) for e in entries]
+    )

@@ -83,6 +83,9 @@ class Scenario:
     rerun: bool
     plots: bool
     variants: tuple[Variant, ...] = field(default_factory=tuple)
+    #: Seeded measurement noise added to the *recorded* sensor, tip deflection and twist
+    #: signals (what the controller saw is not changed), for identification studies.
+    sensor_noise_snr_db: float | None = None
     #: The wing file's parsed content and the texts of both files, read once at load time:
     #: every variant and case is built from these, so editing a file during a run changes
     #: nothing, and a run folder can embed exactly what ran.
@@ -182,6 +185,7 @@ def load_scenario(path: str | Path) -> Scenario:
     frame = ot.get_float("frame_period_s", 0.02, min=0.0, min_exclusive=True)
     rerun = ot.get_bool("rerun", True)
     plots = ot.get_bool("plots", True)
+    noise_db = ot.get_float("sensor_noise_snr_db", None, min=-20.0, max=200.0, allow_none=True)
     ot.finish()
     variants = tuple(_read_variant(t) for t in top.get_table_list("variants"))
     if not variants:
@@ -215,6 +219,7 @@ def load_scenario(path: str | Path) -> Scenario:
         frame_period_s=frame,
         rerun=rerun,
         plots=plots,
+        sensor_noise_snr_db=noise_db,
         variants=variants,
         wing_data=wing_data,
         scenario_text=scenario_text,

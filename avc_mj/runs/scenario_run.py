@@ -14,9 +14,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from avc_mj.analysis.identify import add_measurement_noise
 from avc_mj.core import provenance
 from avc_mj.core.errors import AvcMjError
-from avc_mj.core.files import atomic_write_json, save_records_npz
+from avc_mj.core.files import atomic_save_npz, atomic_write_json, records_to_arrays
 from avc_mj.core.record import Record
 from avc_mj.runs import run_folder
 from avc_mj.runs.case import Case, run_case
@@ -154,6 +155,7 @@ def summary_dict(
         "flight": _flight(scenario),
         "gust": scenario.gust,
         "load": None if scenario.load is None else dataclasses.asdict(scenario.load),
+        "recorded_sensor_noise_snr_db": scenario.sensor_noise_snr_db,
         "model": {
             "segments": scenario.segments,
             "integrator": scenario.integrator,
@@ -213,7 +215,11 @@ def write_outputs(result: RunResult, rerun: bool = True) -> list[Path]:
     out, files = result.out_dir, []
     files.append(atomic_write_json(out / "summary.json", result.summary))
     if result.records:
-        files.append(save_records_npz(out / "timeseries.npz", result.records))
+        arrays = records_to_arrays(result.records)
+        snr = result.scenario.sensor_noise_snr_db
+        if snr is not None:
+            arrays = add_measurement_noise(arrays, snr, result.summary["seed"])
+        files.append(atomic_save_npz(out / "timeseries.npz", **arrays))
         if result.scenario.plots:
             from avc_mj.results.plots import plot_standard_set
 
