@@ -37,6 +37,26 @@ ROOT_TORQUE = "root_T"
 JOINT_POSITION = "qpos"
 JOINT_VELOCITY = "qvel"
 
+# -- the aircraft (docs/aircraft.md, "Signals") -------------------------------------------
+#: Position R of the body origin in a frame moving with the trimmed flight, R[0..2], m.
+POSITION = "R"
+#: Euler angles (rad): roll (right wing down), pitch (nose up), yaw (nose left).
+ROLL, PITCH, YAW = "phi", "theta", "psi"
+EULER = (ROLL, PITCH, YAW)
+#: Velocity of the body origin in body axes, Vb[0..2] (m/s); angular velocity, omega[0..2].
+BODY_VELOCITY = "Vb"
+BODY_RATE = "omega"
+#: Aircraft inputs: thrust (N, along body x) and control surfaces (rad). Elevator: trailing
+#: edge down positive; aileron: right trailing edge down and left up; rudder: side force
+#: to the left positive.
+THRUST = "thrust"
+ELEVATOR = "elevator"
+AILERON = "aileron"
+RUDDER = "rudder"
+#: Outputs of the aircraft: tip rise, inboard shift (m) and twist (rad) of the right tip.
+TIP_RISE = "tip_rise"
+TIP_SHIFT = "tip_shift"
+
 _INDEXED = re.compile(r"^(?P<base>[A-Za-z_]\w*)\[(?P<key>[^\[\]]+)\]$")
 
 

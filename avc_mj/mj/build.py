@@ -51,6 +51,10 @@ _VISUAL_MIN_FRACTION = 1e-3
 _FLAP_AXIS = (-1.0, 0.0, 0.0)
 _TWIST_AXIS = (0.0, -1.0, 0.0)
 _LAG_AXIS = (0.0, 0.0, 1.0)
+#: The mirror image (left half-wing, span along +y): a reflection y -> -y maps an axial
+#: vector a to -(a_x, -a_y, a_z), so positive flap is still tip up, positive twist leading
+#: edge up and positive lag tip forward.
+_MIRROR_AXES = {"flap": (1.0, 0.0, 0.0), "twist": (0.0, -1.0, 0.0), "lag": (0.0, 0.0, -1.0)}
 
 
 @dataclass
@@ -209,9 +213,12 @@ class _WingParts:
     n_patch: int
 
 
-def _wing_spec(wing: WingConfig, n: int) -> tuple[mujoco.MjSpec, _WingParts]:
+def _wing_spec(
+    wing: WingConfig, n: int, mirror: bool = False
+) -> tuple[mujoco.MjSpec, _WingParts]:
     """A standalone spec of the wing clamped to the world, damping set, with MuJoCo's default
-    options (a parent spec's options win on attach), not yet time-stepped."""
+    options (a parent spec's options win on attach), not yet time-stepped. ``mirror``: the
+    mirror image through the x-z plane (span along +y; see :func:`attach_wing`)."""
     sections = WingSections(wing)
     has_lag = _has_lag(wing)
     span = wing.span_m
@@ -237,7 +244,7 @@ def _wing_spec(wing: WingConfig, n: int) -> tuple[mujoco.MjSpec, _WingParts]:
     spec.compiler.degree = False
     spec.compiler.autolimits = True
     spec.worldbody.add_site(name="root", pos=[0.0, 0.0, 0.0])
-    _add_segments(spec, sections, nodes, hinges, k_flap, k_twist, k_lag)
+    _add_segments(spec, sections, nodes, hinges, k_flap, k_twist, k_lag, mirror)
     n_patch = _add_patches(spec, sections, edges)
     _add_load_tendons(spec, n, k_flap, k_twist)
     for name, gear in (("F_tip", [0, 0, 1, 0, 0, 0]), ("T_tip", [0, 0, 0, *_TWIST_AXIS])):
@@ -300,6 +307,7 @@ def attach_wing(
     wing: WingConfig,
     segments: int | None = None,
     prefix: str = "",
+    mirror: bool = False,
 ) -> AttachedWing:
     """Attach the wing's segment chain under ``parent`` (a body or a frame of another spec).
 
@@ -308,11 +316,19 @@ def attach_wing(
     attach). The root of the chain sits at the parent frame's origin, span along the frame's
     −y axis, as :func:`build_wing` puts it at the world origin. The time step is the parent
     spec's to choose.
+
+    ``mirror=True`` attaches the mirror image through the frame's x-z plane (a left
+    half-wing: span along +y, leading edge still towards +x): positions, centres of mass and
+    the product of inertia I_xy change sign in y, and the hinge axes are the reflected axial
+    vectors (flap +x, twist −y, lag −z), so every joint angle keeps its meaning (tip up,
+    leading edge up, tip forward) and the patch tendons and tip actuators are unchanged.
     """
     n = _check_segments(wing, segments)
     if not isinstance(prefix, str) or any(c.isspace() for c in prefix):
         raise ArgumentError("prefix", prefix, "a string without white space")
-    child, parts = _wing_spec(wing, n)
+    if not isinstance(mirror, bool):
+        raise ArgumentError("mirror", mirror, "True or False")
+    child, parts = _wing_spec(wing, n, mirror)
     frame = parent if isinstance(parent, mujoco.MjsFrame) else parent.add_frame()
     frame.attach_body(child.body("seg1"), prefix, "")
     return AttachedWing(parts, prefix)
@@ -326,16 +342,21 @@ def _add_segments(
     k_flap: np.ndarray,
     k_twist: np.ndarray,
     k_lag: np.ndarray,
+    mirror: bool = False,
 ) -> None:
-    """The chain of bodies ``seg{j}`` with their hinges, node sites and the ``tip`` site."""
+    """The chain of bodies ``seg{j}`` with their hinges, node sites and the ``tip`` site
+    (``mirror``: the mirror image, span along +y)."""
     span = sections.span_m
+    sy = 1.0 if mirror else -1.0  # y of a station s is sy·s
     ds = span / len(nodes)
     parent = spec.worldbody
     parent_hinge = 0.0
     for j in range(len(nodes)):
         lo, hi = nodes[j] - 0.5 * ds, min(nodes[j] + 0.5 * ds, span)
-        body = parent.add_body(name=f"seg{j + 1}", pos=[0.0, -(hinges[j] - parent_hinge), 0.0])
+        body = parent.add_body(name=f"seg{j + 1}", pos=[0.0, sy * (hinges[j] - parent_hinge), 0.0])
         mass, com, inertia = _body_inertial(sections, lo, hi, hinges[j])
+        if mirror:
+            com, inertia = _mirrored(com, inertia)
         body.mass = mass
         body.ipos = com
         if inertia[0, 1] == 0.0:  # principal axes = body axes (written without a quaternion)
@@ -346,6 +367,8 @@ def _add_segments(
         hinge_set = [("flap", _FLAP_AXIS, k_flap), ("twist", _TWIST_AXIS, k_twist)]
         if len(k_lag):
             hinge_set.append(("lag", _LAG_AXIS, k_lag))
+        if mirror:
+            hinge_set = [(kind, _MIRROR_AXES[kind], k) for kind, _, k in hinge_set]
         for kind, axis, k in hinge_set:
             body.add_joint(
                 name=f"{kind}{j + 1}",
@@ -353,10 +376,16 @@ def _add_segments(
                 axis=axis,
                 stiffness=[float(k[j]), 0.0, 0.0],
             )
-        _add_visual(body, sections, lo, hi, hinges[j], ds)
-        body.add_site(name=f"node{j + 1}", pos=[0.0, -(nodes[j] - hinges[j]), 0.0])
+        _add_visual(body, sections, lo, hi, hinges[j], ds, sy)
+        body.add_site(name=f"node{j + 1}", pos=[0.0, sy * (nodes[j] - hinges[j]), 0.0])
         parent, parent_hinge = body, hinges[j]
-    parent.add_site(name="tip", pos=[0.0, -(span - hinges[-1]), 0.0])
+    parent.add_site(name="tip", pos=[0.0, sy * (span - hinges[-1]), 0.0])
+
+
+def _mirrored(com: np.ndarray, inertia: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Centre of mass and inertia tensor of the mirror image through the x-z plane."""
+    flip = np.diag([1.0, -1.0, 1.0])
+    return flip @ com, flip @ inertia @ flip
 
 
 def _flexibility_coverage(sections: WingSections, edges: np.ndarray, key: str) -> np.ndarray:
@@ -449,7 +478,13 @@ def _add_sensors(spec: mujoco.MjSpec, n_patch: int) -> None:
 
 
 def _add_visual(
-    body: mujoco.MjsBody, sections: WingSections, lo: float, hi: float, hinge: float, ds: float
+    body: mujoco.MjsBody,
+    sections: WingSections,
+    lo: float,
+    hi: float,
+    hinge: float,
+    ds: float,
+    sy: float = -1.0,
 ) -> None:
     """A massless, non-colliding box over the segment's chord (rendering only)."""
     p = sections.arrays(np.array([0.5 * (lo + hi)]))
@@ -459,7 +494,7 @@ def _add_visual(
     body.add_geom(
         type=mujoco.mjtGeom.mjGEOM_BOX,
         size=[max(chord, floor) / 2, (hi - lo) / 2, max(thick, floor) / 2],
-        pos=[(ea - 0.5) * chord, -(0.5 * (lo + hi) - hinge), 0.0],
+        pos=[(ea - 0.5) * chord, sy * (0.5 * (lo + hi) - hinge), 0.0],
         contype=0,
         conaffinity=0,
         mass=0.0,

@@ -1,0 +1,268 @@
+"""Aircraft files: a rigid body (payload, boom, tails) with two mirror-image half-wings.
+
+Body axes (docs/aircraft.md): x forward, y left, z up; origin at the wing root on the
+elastic axis. The right half-wing is the file's wing; the left one is its mirror image.
+Every field is read through :class:`avc_mj.config.tomlcheck.Table` (errors name the file,
+the field, the value and what is allowed).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+from avc_mj.config.tomlcheck import Table, load_toml
+from avc_mj.config.wing import WingConfig, load_wing, wing_from_dict
+
+
+@dataclass(frozen=True)
+class Payload:
+    """Rigid mass at (x_m, 0, z_m) with principal inertia about its own centre (body axes)."""
+
+    mass_kg: float
+    inertia_kg_m2: tuple[float, float, float]
+    x_m: float
+    z_m: float
+
+
+@dataclass(frozen=True)
+class Boom:
+    """Straight rigid rod aft of the origin along −x, uniform line mass."""
+
+    length_m: float
+    mass_per_length_kg_m: float
+
+
+@dataclass(frozen=True)
+class Surface:
+    """A rigid tail surface: a thin uniform plate (mass spread over its chord and span).
+
+    ``x_m`` is its mid-chord station; ``extent_m`` its span (horizontal tail, along y,
+    centred on y = 0) or its height (vertical tail, from ``z_m`` upwards). The control
+    surface (elevator, rudder) adds ``control_lift_per_rad``·δ to c_l,
+    ``control_moment_per_rad``·δ to c_m about the a.c. and ``control_drag_per_rad``·|δ|
+    to c_d on every strip of the surface.
+    """
+
+    kind: str  # "horizontal" | "vertical"
+    x_m: float
+    z_m: float
+    extent_m: float
+    chord_m: float
+    mass_per_length_kg_m: float
+    lift_slope_per_rad: float
+    cd0: float
+    cl0: float
+    cm0: float
+    elastic_axis_chord: float
+    aero_center_chord: float
+    pitch_rate_point_chord: float
+    control_lift_per_rad: float
+    control_moment_per_rad: float
+    control_drag_per_rad: float
+    strips: int
+
+    @property
+    def mass_kg(self) -> float:
+        return self.mass_per_length_kg_m * self.extent_m
+
+
+@dataclass(frozen=True)
+class Aileron:
+    """Aileron on [start_m, end_m] of each half-span: increments per radian, as a tail's."""
+
+    start_m: float
+    end_m: float
+    lift_per_rad: float
+    moment_per_rad: float
+    drag_per_rad: float
+
+
+@dataclass(frozen=True)
+class Flight:
+    speed_m_s: float
+    rho_kg_m3: float
+    gravity_m_s2: float
+
+
+@dataclass(frozen=True)
+class AircraftModel:
+    """Discretisation of both aircraft models (defaults: the wing file's)."""
+
+    segments: int
+    bending_modes: int
+    torsion_modes: int
+    lag_modes: int
+    wing_strips: int
+
+
+@dataclass(frozen=True)
+class AircraftConfig:
+    """One validated aircraft file."""
+
+    name: str
+    description: str
+    wing: WingConfig
+    payload: Payload
+    boom: Boom
+    horizontal_tail: Surface
+    vertical_tail: Surface
+    aileron: Aileron
+    thrust_x_m: float
+    thrust_z_m: float
+    flight: Flight
+    model: AircraftModel
+    source: str = "<memory>"
+
+    @property
+    def has_lag(self) -> bool:
+        """True when the wing has in-plane stiffness (a lag hinge / lag modes)."""
+        return all(s.ei_lag_nm2 is not None for s in self.wing.structure.sections)
+
+    def with_speed(self, speed_m_s: float) -> AircraftConfig:
+        """A copy flying at another speed."""
+        return replace(self, flight=replace(self.flight, speed_m_s=float(speed_m_s)))
+
+    def with_flight(self, **changes: float) -> AircraftConfig:
+        """A copy with flight-condition fields changed (e.g. ``gravity_m_s2=0``)."""
+        return replace(self, flight=replace(self.flight, **changes))
+
+    def with_model(self, **changes: int) -> AircraftConfig:
+        """A copy with model settings changed (e.g. ``segments=16``)."""
+        return replace(self, model=replace(self.model, **changes))
+
+
+def load_aircraft(path: str | Path) -> AircraftConfig:
+    """Read and validate an aircraft file (its wing file relative to it)."""
+    path = Path(path)
+    return aircraft_from_dict(load_toml(path), source=str(path), base_dir=path.parent)
+
+
+def aircraft_from_dict(
+    data: dict[str, Any], source: str = "<memory>", base_dir: Path | None = None
+) -> AircraftConfig:
+    """Validate a parsed aircraft file; ``wing`` may be a path (relative to ``base_dir``)
+    or an inline wing table."""
+    top = Table(data, source)
+    name = top.get_str("name")
+    if not name.strip():
+        raise top.error("name", name, "a non-empty string")
+    description = top.get_str("description", "")
+    if isinstance(top.data.get("wing"), dict):
+        wing = wing_from_dict(top.data["wing"], source=f"{source}:wing")
+        top.has("wing")
+    else:
+        rel = top.get_str("wing")
+        wpath = (base_dir or Path(".")) / rel
+        wing = load_wing(wpath)
+    span = wing.span_m
+    payload = _read_payload(top.get_table("payload", required=True))
+    boom_t = top.get_table("boom", required=True)
+    boom = Boom(
+        boom_t.get_float("length_m", min=0.0, max=1e3),
+        boom_t.get_float("mass_per_length_kg_m", min=0.0, max=1e5),
+    )
+    boom_t.finish()
+    htail = _read_surface(top.get_table("horizontal_tail", required=True), "horizontal")
+    vtail = _read_surface(top.get_table("vertical_tail", required=True), "vertical")
+    aileron = _read_aileron(top.get_table("aileron"), span)
+    thrust_t = top.get_table("thrust", required=True)
+    tx, tz = thrust_t.get_float("x_m"), thrust_t.get_float("z_m", 0.0)
+    thrust_t.finish()
+    fl_t = top.get_table("flight", required=True)
+    flight = Flight(
+        fl_t.get_float("speed_m_s", min=0.0, max=1e3, min_exclusive=True),
+        fl_t.get_positive("rho_kg_m3"),
+        fl_t.get_float("gravity_m_s2", min=0.0, max=1e3),
+    )
+    fl_t.finish()
+    model = _read_model(top.get_table("model") or Table({}, source, "model"), wing)
+    top.finish()
+    if wing.aero is None:
+        raise top.error("wing", str(wing.source), "a wing file with an [aero] table")
+    return AircraftConfig(
+        name=name,
+        description=description,
+        wing=wing.with_model(segments=model.segments),
+        payload=payload,
+        boom=boom,
+        horizontal_tail=htail,
+        vertical_tail=vtail,
+        aileron=aileron,
+        thrust_x_m=tx,
+        thrust_z_m=tz,
+        flight=flight,
+        model=model,
+        source=source,
+    )
+
+
+def _read_payload(t: Table) -> Payload:
+    mass = t.get_positive("mass_kg")
+    inertia = t.get_float_list("inertia_kg_m2", min=0.0)
+    if len(inertia) != 3:
+        raise t.error("inertia_kg_m2", inertia, "three principal moments [Ixx, Iyy, Izz], kg·m²")
+    ixx, iyy, izz = inertia
+    if ixx + iyy < izz or iyy + izz < ixx or izz + ixx < iyy:
+        raise t.error("inertia_kg_m2", inertia, "moments that satisfy the triangle inequality")
+    out = Payload(mass, (ixx, iyy, izz), t.get_float("x_m", 0.0), t.get_float("z_m", 0.0))
+    t.finish()
+    return out
+
+
+def _read_surface(t: Table, kind: str) -> Surface:
+    extent_key = "span_m" if kind == "horizontal" else "height_m"
+    ctrl = "elevator" if kind == "horizontal" else "rudder"
+    surf = Surface(
+        kind=kind,
+        x_m=t.get_float("x_m"),
+        z_m=t.get_float("z_m", 0.0),
+        extent_m=t.get_float(extent_key, min=0.0, max=1e3, min_exclusive=True),
+        chord_m=t.get_positive("chord_m"),
+        mass_per_length_kg_m=t.get_float("mass_per_length_kg_m", min=0.0),
+        lift_slope_per_rad=t.get_float("lift_slope_per_rad", min=0.0),
+        cd0=t.get_float("cd0", 0.0, min=0.0),
+        cl0=t.get_float("cl0", 0.0),
+        cm0=t.get_float("cm0", 0.0),
+        elastic_axis_chord=t.get_float("elastic_axis_chord", 0.5, min=0.0, max=1.0),
+        aero_center_chord=t.get_float("aero_center_chord", 0.25, min=0.0, max=1.0),
+        pitch_rate_point_chord=t.get_float("pitch_rate_point_chord", 0.75, min=0.0, max=1.0),
+        control_lift_per_rad=t.get_float(f"{ctrl}_lift_per_rad", 0.0),
+        control_moment_per_rad=t.get_float(f"{ctrl}_moment_per_rad", 0.0),
+        control_drag_per_rad=t.get_float(f"{ctrl}_drag_per_rad", 0.0, min=0.0),
+        strips=t.get_int("strips", 8, min=1, max=1000),
+    )
+    t.finish()
+    return surf
+
+
+def _read_aileron(t: Table | None, span_m: float) -> Aileron:
+    if t is None:
+        return Aileron(span_m, span_m, 0.0, 0.0, 0.0)
+    start = t.get_float("start_m", min=0.0, max=span_m)
+    end = t.get_float("end_m", min=0.0, max=span_m)
+    if end <= start:
+        raise t.error("end_m", end, f"a station > start_m = {start:g}")
+    out = Aileron(
+        start,
+        end,
+        t.get_float("lift_per_rad"),
+        t.get_float("moment_per_rad", 0.0),
+        t.get_float("drag_per_rad", 0.0, min=0.0),
+    )
+    t.finish()
+    return out
+
+
+def _read_model(t: Table, wing: WingConfig) -> AircraftModel:
+    w = wing.model
+    out = AircraftModel(
+        segments=t.get_int("segments", w.segments, min=2, max=512),
+        bending_modes=t.get_int("bending_modes", w.bending_modes, min=1, max=60),
+        torsion_modes=t.get_int("torsion_modes", w.torsion_modes, min=1, max=60),
+        lag_modes=t.get_int("lag_modes", w.bending_modes, min=0, max=60),
+        wing_strips=t.get_int("wing_strips", 64, min=4, max=4000),
+    )
+    t.finish()
+    return out

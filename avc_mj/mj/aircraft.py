@@ -1,0 +1,219 @@
+"""The MuJoCo aircraft, composed with MjSpec: a free body (payload, boom, tails, the two
+wing-root half segments) carrying the right half-wing chain and its mirror image.
+
+Body ``fuselage`` (frame = body axes: x forward, y left, z up, origin at the wing root on
+the elastic axis) has a free joint ``root`` (or none: ``free=False`` holds it fixed). Its
+children, welded: ``boom``, ``htail``, ``vtail`` (the rigid parts of
+:func:`avc_mj.physics.flight.rigid_part_masses`) and ``right_stub``/``left_stub`` (the
+wing span [0, ds/2] that the clamped wing leaves in the world). The wings are attached
+with :func:`avc_mj.mj.build.attach_wing` (prefixes ``right_``/``left_``; the left one
+``mirror=True``). ``rigid=True`` deletes the wings' hinges, tendons, actuators and sensors:
+the same segments welded to the body (rigid wings of the same mass).
+
+Actuators: ``thrust`` (a motor on site ``thrust``, along body x, N), then ``elevator``,
+``aileron``, ``rudder`` (rad) and ``w_gust`` (m/s, vertical) with zero gear: they move
+nothing themselves; the aerodynamic callback (:mod:`avc_mj.mj.aircraft_aero`) reads them,
+so ``mjd_transitionFD`` differentiates the air loads with respect to them. Then each
+wing's patch motors.
+"""
+
+from __future__ import annotations
+
+import types
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from avc_mj.config.aircraft import AircraftConfig
+from avc_mj.controllers import signals as sig
+from avc_mj.mj.build import (
+    TRIANGLE_MARGIN,
+    WingModel,
+    _body_inertial,
+    _mirrored,
+    attach_wing,
+    wing_model_in,
+)
+from avc_mj.mj.integrator import MJ_INTEGRATORS, apply_timestep
+from avc_mj.physics.flight import combine_masses, rigid_part_masses
+from avc_mj.physics.sections import WingSections
+
+#: Time step of a model without hinges (rigid wings). Numerical, not physical: nothing is
+#: stiff, the flight-dynamic time scales are ≥ 0.1 s, and the linearisation inverts the
+#: Euler step exactly at any step (avc_mj.mj.linearize).
+RIGID_TIMESTEP_S = 1e-3
+
+#: The control inputs of the callback, in actuator order after ``thrust``.
+CONTROL_INPUTS = (sig.ELEVATOR, sig.AILERON, sig.RUDDER, sig.GUST)
+
+SIDES = (("right", 1), ("left", -1))
+
+
+@dataclass
+class AircraftMJ:
+    """A compiled MuJoCo aircraft and the indices of its parts."""
+
+    config: AircraftConfig
+    spec: mujoco.MjSpec
+    model: mujoco.MjModel
+    rigid: bool
+    free: bool
+    body_id: int
+    wings: dict[str, WingModel | None]
+    segment_bodies: dict[str, np.ndarray]
+    stub_bodies: dict[str, int]
+    strip_lo_m: np.ndarray
+    strip_hi_m: np.ndarray
+    thrust_actuator: int
+    control_actuators: dict[str, int]
+    patch_actuators: list[int] = field(default_factory=list)
+
+    @property
+    def wing(self) -> types.SimpleNamespace:
+        """For messages of :func:`avc_mj.mj.aero_callback.installed`."""
+        return types.SimpleNamespace(name=self.config.name)
+
+    @property
+    def free_qpos_adr(self) -> int:
+        return int(self.model.jnt_qposadr[0]) if self.free else -1
+
+    @property
+    def wing_dofs(self) -> np.ndarray:
+        """Dof indices of both wings' hinges (empty for rigid wings)."""
+        return np.arange(6 if self.free else 0, self.model.nv)
+
+    def input_names(self) -> list[str]:
+        """Actuator order: thrust, elevator, aileron, rudder, w_gust, V[0..] (right, left)."""
+        return [sig.THRUST, *CONTROL_INPUTS] + sig.family(sig.VOLTAGE, len(self.patch_actuators))
+
+    def input_actuators(self) -> list[int]:
+        acts = [self.thrust_actuator] + [self.control_actuators[k] for k in CONTROL_INPUTS]
+        return acts + list(self.patch_actuators)
+
+
+def _zero_gear_motor(spec: mujoco.MjSpec, name: str, site: str, gear: list[float]) -> None:
+    act = spec.add_actuator(name=name, target=site)
+    act.trntype = mujoco.mjtTrn.mjTRN_SITE
+    act.set_to_motor()
+    act.gear = gear
+    act.ctrllimited = mujoco.mjtLimited.mjLIMITED_FALSE
+
+
+def build_aircraft(
+    cfg: AircraftConfig, *, rigid: bool = False, free: bool = True, gravity: bool = True
+) -> AircraftMJ:
+    """Compose and compile the MuJoCo aircraft (module docstring).
+
+    Parameters
+    ----------
+    cfg : AircraftConfig
+        The aircraft (``cfg.model.segments`` segments per half-wing).
+    rigid : bool
+        Rigid wings of the same mass (no hinges).
+    free : bool
+        False: no free joint (the body held fixed; for the clamped-wing check).
+    gravity : bool
+        False: no gravity (in vacuo checks).
+    """
+    n = cfg.model.segments
+    wing = cfg.wing
+    spec = mujoco.MjSpec()
+    spec.modelname = cfg.name
+    spec.compiler.degree = False
+    spec.compiler.autolimits = True
+    spec.option.gravity = [0.0, 0.0, -(cfg.flight.gravity_m_s2 if gravity else 0.0)]
+    fus = spec.worldbody.add_body(name="fuselage", pos=[0.0, 0.0, 0.0])
+    if free:
+        fus.add_freejoint(name="root")
+    parts = rigid_part_masses(cfg)
+    names = ["payload", "boom", "htail", "vtail"]
+    (pm, pc, pi), rest = parts[0], parts[1:]
+    fus.mass, fus.ipos, fus.inertia, fus.explicitinertial = pm, pc, np.diag(pi), True
+    for name, (m, c, inertia) in zip(names[1:], rest, strict=True):
+        if m <= 0.0:
+            continue
+        child = fus.add_body(name=name, pos=c)
+        diag = np.diag(inertia).copy()
+        if np.all(diag > 0.0):  # a thin plate, I_n = I_a + I_b: strict by round-off
+            diag[np.argmax(diag)] *= 1.0 - TRIANGLE_MARGIN
+        child.ipos = [0.0, 0.0, 0.0]
+        child.mass, child.inertia, child.explicitinertial = m, diag, True
+    sections = WingSections(wing)
+    ds = wing.span_m / n
+    for side, sign in SIDES:
+        m, com, inertia = _body_inertial(sections, 0.0, 0.5 * ds, 0.0)
+        if sign < 0:
+            com, inertia = _mirrored(com, inertia)
+        stub = fus.add_body(name=f"{side}_stub", pos=[0.0, 0.0, 0.0])
+        stub.mass, stub.ipos, stub.explicitinertial = m, com, True
+        stub.fullinertia = [*np.diag(inertia), inertia[0, 1], inertia[0, 2], inertia[1, 2]]
+    fus.add_site(name="thrust", pos=[cfg.thrust_x_m, 0.0, cfg.thrust_z_m])
+    _zero_gear_motor(spec, sig.THRUST, "thrust", [1.0, 0, 0, 0, 0, 0])
+    for name in CONTROL_INPUTS:
+        _zero_gear_motor(spec, name, "thrust", [0.0] * 6)
+    attached = {
+        side: attach_wing(fus, wing, n, prefix=f"{side}_", mirror=sign < 0) for side, sign in SIDES
+    }
+    if rigid:
+        _weld_wings(spec)
+    if rigid:
+        spec.option.timestep = RIGID_TIMESTEP_S
+        spec.option.integrator = MJ_INTEGRATORS["euler"]
+    else:
+        apply_timestep(spec, wing)
+    model = spec.compile()
+
+    def bid(name: str) -> int:
+        return mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, name)
+
+    def aid(name: str) -> int:
+        return mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, name)
+
+    wings: dict[str, WingModel | None] = {}
+    segs: dict[str, np.ndarray] = {}
+    patches: list[int] = []
+    for side, _ in SIDES:
+        segs[side] = np.array([bid(f"{side}_seg{j + 1}") for j in range(n)])
+        wings[side] = None if rigid else wing_model_in(spec, model, attached[side])
+        if wings[side] is not None:
+            patches += list(wings[side].patch_actuator_ids)
+    nodes = ds * np.arange(1, n + 1)
+    return AircraftMJ(
+        config=cfg,
+        spec=spec,
+        model=model,
+        rigid=rigid,
+        free=free,
+        body_id=bid("fuselage"),
+        wings=wings,
+        segment_bodies=segs,
+        stub_bodies={side: bid(f"{side}_stub") for side, _ in SIDES},
+        strip_lo_m=nodes - 0.5 * ds,
+        strip_hi_m=np.minimum(nodes + 0.5 * ds, wing.span_m),
+        thrust_actuator=aid(sig.THRUST),
+        control_actuators={k: aid(k) for k in CONTROL_INPUTS},
+        patch_actuators=patches,
+    )
+
+
+def _weld_wings(spec: mujoco.MjSpec) -> None:
+    """Delete the wings' hinges and everything that refers to them (rigid wings)."""
+    prefixes = tuple(f"{side}_" for side, _ in SIDES)
+    for group in (spec.sensors, spec.actuators, spec.tendons, spec.joints):
+        for element in list(group):
+            if element.name.startswith(prefixes):
+                spec.delete(element)
+
+
+def mass_properties(ac: AircraftMJ) -> tuple[float, np.ndarray, np.ndarray]:
+    """Total mass, centre of mass and inertia tensor about it (body axes), from the compiled
+    model's bodies at qpos0 (``xipos``, ``ximat``, ``body_inertia``)."""
+    m = ac.model
+    d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)
+    parts = []
+    for b in range(1, m.nbody):
+        r = d.ximat[b].reshape(3, 3)
+        parts.append((float(m.body_mass[b]), d.xipos[b].copy(), r @ np.diag(m.body_inertia[b]) @ r.T))
+    return combine_masses(parts)

@@ -1,0 +1,314 @@
+"""Flight physics shared by both aircraft models: nonlinear strip loads, tail strips,
+mass properties of the rigid parts, and the flight-state transform.
+
+Strip loads (docs/aircraft.md, "Aerodynamics"): a strip sees the air-relative velocity of
+its rate point (``pitch_rate_point_chord``, the three-quarter chord) in its own deformed
+section frame: ``u_c`` along the chord (towards the leading edge) and ``u_n`` along the
+section normal. Then
+
+    α = atan2(−u_n, u_c),  V_t² = u_c² + u_n²,  q = ρ V_t² / 2
+    c_l = c_l0 + a α + Δc_l δ,  c_d = c_d0 + Δc_d |δ|,  c_m = c_m0 + Δc_m δ
+    lift q c c_l normal to the relative wind, drag q c c_d along it, at the a.c.;
+    moment q c² c_m about the a.c., positive leading edge up.
+
+No small-angle assumption: the lift and drag directions rotate with the relative wind.
+Pure numpy, array in, array out; the MuJoCo callback and the modal formulation both call
+:func:`strip_forces`, so their aerodynamics cannot drift apart.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+FloatArray = NDArray[np.float64]
+
+#: Control-surface channels of a strip (index into the control vector
+#: [elevator, aileron, rudder]; -1: none).
+ELEVATOR, AILERON, RUDDER = 0, 1, 2
+
+
+def strip_forces(
+    u_chord_m_s: FloatArray,
+    u_normal_m_s: FloatArray,
+    rho_kg_m3: float,
+    chord_m: FloatArray,
+    lift_slope_per_rad: FloatArray,
+    cl0: FloatArray,
+    cd0: FloatArray,
+    cm0: FloatArray,
+    delta_rad: FloatArray,
+    dcl_per_rad: FloatArray,
+    dcm_per_rad: FloatArray,
+    dcd_per_rad: FloatArray,
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """Per-unit-span strip loads in the section frame (module docstring).
+
+    Parameters
+    ----------
+    u_chord_m_s, u_normal_m_s : array
+        Air-relative velocity of the strip's rate point along its chord (towards the leading
+        edge) and along its normal, m/s.
+    rho_kg_m3 : float
+        Air density.
+    chord_m, lift_slope_per_rad, cl0, cd0, cm0 : array
+        Section geometry and coefficients (c_m about the aerodynamic centre).
+    delta_rad : array
+        Control-surface deflection seen by each strip (0 where none).
+    dcl_per_rad, dcm_per_rad, dcd_per_rad : array
+        Control increments per radian (drag per radian of |δ|).
+
+    Returns
+    -------
+    alpha_rad, f_chord_n_m, f_normal_n_m, moment_nm_m : arrays
+        Angle of attack; the aerodynamic force per unit span along the chord (towards the
+        LE) and along the normal, applied at the a.c.; the moment per unit span about the
+        a.c., leading edge up. All zero where the strip is at rest in the air.
+    """
+    uc = np.asarray(u_chord_m_s, dtype=float)
+    un = np.asarray(u_normal_m_s, dtype=float)
+    vt2 = uc * uc + un * un
+    vt = np.sqrt(vt2)
+    alpha = np.arctan2(-un, uc)
+    cl = cl0 + lift_slope_per_rad * alpha + dcl_per_rad * delta_rad
+    cd = cd0 + dcd_per_rad * np.abs(delta_rad)
+    cm = cm0 + dcm_per_rad * delta_rad
+    half_rho_c = 0.5 * rho_kg_m3 * chord_m
+    # lift along (−u_n, u_c)/V_t, drag along (−u_c, −u_n)/V_t; q/V_t = ρ V_t / 2
+    f_chord = half_rho_c * vt * (-un * cl - uc * cd)
+    f_normal = half_rho_c * vt * (uc * cl - un * cd)
+    moment = half_rho_c * chord_m * vt2 * cm
+    return alpha, f_chord, f_normal, moment
+
+
+@dataclass(frozen=True)
+class StripTable:
+    """Strips of rigid surfaces, in the frame of the body that carries them.
+
+    Every array has one row per strip. ``point_m`` is the elastic-axis point at the strip
+    centre; ``chord_axis`` points to the leading edge, ``normal_axis`` is the direction of
+    positive lift at zero angle of attack; the leading-edge-up moment axis is
+    chord × normal. Offsets along the chord: the a.c. lies ``ac_fwd_m`` ahead of the
+    point, the rate point ``rate_aft_m`` behind it.
+    """
+
+    point_m: FloatArray
+    chord_axis: FloatArray
+    normal_axis: FloatArray
+    width_m: FloatArray
+    chord_m: FloatArray
+    ac_fwd_m: FloatArray
+    rate_aft_m: FloatArray
+    lift_slope_per_rad: FloatArray
+    cl0: FloatArray
+    cd0: FloatArray
+    cm0: FloatArray
+    control: NDArray[np.int64]
+    control_gain: FloatArray
+    dcl_per_rad: FloatArray
+    dcm_per_rad: FloatArray
+    dcd_per_rad: FloatArray
+
+    @property
+    def n(self) -> int:
+        return len(self.width_m)
+
+    @staticmethod
+    def concatenate(tables: list[StripTable]) -> StripTable:
+        fields = StripTable.__dataclass_fields__
+        return StripTable(**{k: np.concatenate([getattr(t, k) for t in tables]) for k in fields})
+
+
+def surface_strips(surface, which: str = "body") -> StripTable:  # noqa: ANN001
+    """Equal strips across a tail surface (:class:`avc_mj.config.aircraft.Surface`).
+
+    Horizontal tail: span along y (centred), normal +z, elevator on every strip.
+    Vertical tail: height along +z from ``z_m``, normal +y (lift to the left), rudder.
+    """
+    n = surface.strips
+    b = surface.extent_m
+    edges = np.linspace(0.0, b, n + 1)
+    mid = 0.5 * (edges[:-1] + edges[1:])
+    if surface.kind == "horizontal":
+        pts = np.column_stack([np.full(n, surface.x_m), mid - 0.5 * b, np.full(n, surface.z_m)])
+        normal, ctrl = np.array([0.0, 0.0, 1.0]), ELEVATOR
+    else:
+        pts = np.column_stack([np.full(n, surface.x_m), np.zeros(n), surface.z_m + mid])
+        normal, ctrl = np.array([0.0, 1.0, 0.0]), RUDDER
+    c = surface.chord_m
+    # x_m is the mid-chord; the strip point is the surface's elastic axis
+    pts[:, 0] += (0.5 - surface.elastic_axis_chord) * c
+    ones = np.ones(n)
+    return StripTable(
+        point_m=pts,
+        chord_axis=np.tile([1.0, 0.0, 0.0], (n, 1)),
+        normal_axis=np.tile(normal, (n, 1)),
+        width_m=np.diff(edges),
+        chord_m=c * ones,
+        ac_fwd_m=(surface.elastic_axis_chord - surface.aero_center_chord) * c * ones,
+        rate_aft_m=(surface.pitch_rate_point_chord - surface.elastic_axis_chord) * c * ones,
+        lift_slope_per_rad=surface.lift_slope_per_rad * ones,
+        cl0=surface.cl0 * ones,
+        cd0=surface.cd0 * ones,
+        cm0=surface.cm0 * ones,
+        control=np.full(n, ctrl, dtype=np.int64),
+        control_gain=ones,
+        dcl_per_rad=surface.control_lift_per_rad * ones,
+        dcm_per_rad=surface.control_moment_per_rad * ones,
+        dcd_per_rad=surface.control_drag_per_rad * ones,
+    )
+
+
+def wing_strip_table(
+    cfg, lo_m: FloatArray, hi_m: FloatArray, side: int, point_m: FloatArray | None = None
+) -> StripTable:  # noqa: ANN001
+    """Strips [lo, hi] of a half-wing of aircraft ``cfg`` (side +1 right, −1 left).
+
+    Points default to the undeformed elastic axis at the strip centres in body axes
+    (y = −side·s); the aileron covers the overlap of each strip with [start_m, end_m]
+    and acts with gain +side (positive aileron: right trailing edge down, left up).
+    """
+    w = cfg.wing
+    aero = w.aero
+    s = 0.5 * (lo_m + hi_m)
+    n = len(s)
+    secs = [w.structure.section_at(float(x)) for x in s]
+    chord = np.array([x.chord_m for x in secs])
+    ea = np.array([x.elastic_axis_chord for x in secs])
+    if point_m is None:
+        point_m = np.column_stack([np.zeros(n), -side * s, np.zeros(n)])
+    a = cfg.aileron
+    cover = np.clip(np.minimum(hi_m, a.end_m) - np.maximum(lo_m, a.start_m), 0.0, None) / (
+        hi_m - lo_m
+    )
+    ones = np.ones(n)
+    slope = aero.lift_slope_per_rad
+    cl0 = aero.cl0 + slope * (aero.root_incidence_rad - aero.zero_lift_angle_rad)
+    return StripTable(
+        point_m=np.asarray(point_m, dtype=float),
+        chord_axis=np.tile([1.0, 0.0, 0.0], (n, 1)),
+        normal_axis=np.tile([0.0, 0.0, 1.0], (n, 1)),
+        width_m=hi_m - lo_m,
+        chord_m=chord,
+        ac_fwd_m=(ea - aero.aero_center_chord) * chord,
+        rate_aft_m=(aero.pitch_rate_point_chord - ea) * chord,
+        lift_slope_per_rad=slope * ones,
+        cl0=cl0 * ones,
+        cd0=aero.cd0 * ones,
+        cm0=aero.cm0_ac * ones,
+        control=np.full(n, AILERON, dtype=np.int64),
+        control_gain=side * cover,
+        dcl_per_rad=a.lift_per_rad * ones,
+        dcm_per_rad=a.moment_per_rad * ones,
+        dcd_per_rad=a.drag_per_rad * ones,
+    )
+
+
+def strip_deflections(table: StripTable, controls_rad: FloatArray) -> FloatArray:
+    """Deflection δ seen by each strip, from [elevator, aileron, rudder] (rad)."""
+    c = np.asarray(controls_rad, dtype=float)
+    return np.where(table.control >= 0, c[np.clip(table.control, 0, 2)], 0.0) * table.control_gain
+
+
+def rigid_part_masses(cfg) -> list[tuple[float, FloatArray, FloatArray]]:  # noqa: ANN001
+    """(mass, centre in body axes, 3 × 3 inertia about the centre) of each rigid part:
+    payload, boom (thin rod), horizontal and vertical tails (thin uniform plates)."""
+    p, b, h, v = cfg.payload, cfg.boom, cfg.horizontal_tail, cfg.vertical_tail
+    out = [(p.mass_kg, np.array([p.x_m, 0.0, p.z_m]), np.diag(p.inertia_kg_m2))]
+    mb = b.mass_per_length_kg_m * b.length_m
+    rod = mb * b.length_m**2 / 12.0
+    out.append((mb, np.array([-0.5 * b.length_m, 0.0, 0.0]), np.diag([0.0, rod, rod])))
+    mh, sh, ch = h.mass_kg, h.extent_m, h.chord_m
+    out.append(
+        (
+            mh,
+            np.array([h.x_m, 0.0, h.z_m]),
+            np.diag([mh * sh**2 / 12, mh * ch**2 / 12, mh * (sh**2 + ch**2) / 12]),
+        )
+    )
+    mv, hv, cv = v.mass_kg, v.extent_m, v.chord_m
+    out.append(
+        (
+            mv,
+            np.array([v.x_m, 0.0, v.z_m + 0.5 * hv]),
+            np.diag([mv * hv**2 / 12, mv * (hv**2 + cv**2) / 12, mv * cv**2 / 12]),
+        )
+    )
+    return out
+
+
+def combine_masses(
+    parts: list[tuple[float, FloatArray, FloatArray]],
+) -> tuple[float, FloatArray, FloatArray]:
+    """Total mass, centre of mass and inertia about it (parallel-axis theorem)."""
+    m = sum(pm for pm, _, _ in parts)
+    c = sum(pm * pc for pm, pc, _ in parts) / m
+    inertia = np.zeros((3, 3))
+    for pm, pc, pi in parts:
+        d = pc - c
+        inertia += pi + pm * (d @ d * np.eye(3) - np.outer(d, d))
+    return m, c, inertia
+
+
+# ---------------------------------------------------------------------------------------
+# attitude and the flight-state transform
+# ---------------------------------------------------------------------------------------
+
+
+def attitude(roll_rad: float, pitch_rad: float, yaw_rad: float) -> FloatArray:
+    """Body-to-world rotation C = R_z(ψ) R_{−y}(θ) R_x(φ) (docs/aircraft.md, "Axes").
+
+    Axes z up, y left: positive pitch θ is nose up (a rotation about −y), positive roll φ
+    lowers the right wing (about +x), positive yaw ψ turns the nose left (about +z).
+    """
+
+    def rot(axis: int, angle: float) -> FloatArray:
+        c, s = np.cos(angle), np.sin(angle)
+        i, j = [(1, 2), (2, 0), (0, 1)][axis]
+        r = np.eye(3)
+        r[i, i] = r[j, j] = c
+        r[i, j], r[j, i] = -s, s
+        return r
+
+    return rot(2, yaw_rad) @ rot(1, -pitch_rad) @ rot(0, roll_rad)
+
+
+def euler_rate_map(roll_rad: float, pitch_rad: float, yaw_rad: float) -> FloatArray:
+    """E with δφ_body = E δ(φ, θ, ψ): the body-frame small rotation of an Euler change
+    (central differences of :func:`attitude`, exact to round-off for this smooth map)."""
+    c0 = attitude(roll_rad, pitch_rad, yaw_rad)
+    h = 1e-6
+    e = np.zeros((3, 3))
+    for k in range(3):
+        d = np.zeros(3)
+        d[k] = h
+        dc = (attitude(*(np.array([roll_rad, pitch_rad, yaw_rad]) + d)) - attitude(
+            *(np.array([roll_rad, pitch_rad, yaw_rad]) - d)
+        )) / (2 * h)
+        w = c0.T @ dc  # skew-symmetric
+        e[:, k] = [w[2, 1], w[0, 2], w[1, 0]]
+    return e
+
+
+def flight_state_transform(pitch_rad: float, speed_m_s: float, n_flex: int) -> FloatArray:
+    """Matrix T: named flight states = T · (Galilean states) about level trim.
+
+    Galilean states (both models linearise in a frame moving with the trimmed flight):
+    [δr_world (3), δφ_body (3), q (n), δṙ_world (3), δω_body (3), q̇ (n)].
+    Named states: [R (3), (φ, θ, ψ), q, V_body (3), ω_body (3), q̇] with
+    δΘ = E⁻¹ δφ and δV_b = C0ᵀ δṙ − δφ × V0_b (V0_b = C0ᵀ (V, 0, 0)).
+    """
+    c0 = attitude(0.0, pitch_rad, 0.0)
+    e_inv = np.linalg.inv(euler_rate_map(0.0, pitch_rad, 0.0))
+    v0b = c0.T @ np.array([speed_m_s, 0.0, 0.0])
+    nq = 6 + n_flex
+    t = np.eye(2 * nq)
+    t[3:6, 3:6] = e_inv
+    t[nq : nq + 3, nq : nq + 3] = c0.T
+    # −δφ × V0 = V0 × δφ = [V0]× δφ
+    t[nq : nq + 3, 3:6] = np.array(
+        [[0.0, -v0b[2], v0b[1]], [v0b[2], 0.0, -v0b[0]], [-v0b[1], v0b[0], 0.0]]
+    )
+    return t
