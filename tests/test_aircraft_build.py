@@ -112,13 +112,13 @@ def test_left_wing_is_the_mirror_image() -> None:
     d = mujoco.MjData(m)
     rng = np.random.default_rng(0)
     half = m.nq // 2
-    d.qpos[:half] = rng.normal(0, 0.05, half)
+    d.qpos[:half] = np.abs(rng.normal(0, 0.05, half))  # tip up, LE up, tip forward
     d.qpos[half:] = d.qpos[:half]
     mujoco.mj_forward(m, d)
     r, left = ac.wings["right"], ac.wings["left"]
     pr, pl = d.site_xpos[r.tip_site_id], d.site_xpos[left.tip_site_id]
     np.testing.assert_allclose(pl, pr * [1, -1, 1], atol=1e-12)
-    assert pr[2] > 0.0  # flap > 0 on average: tip up (checked: the same on the left)
+    assert pr[2] > 0.0 and pr[0] > 0.0  # tip up and forward
 
 
 def test_bad_aircraft_field_names_file_and_field() -> None:
