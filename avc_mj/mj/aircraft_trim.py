@@ -1,0 +1,209 @@
+"""Zero and first order of the MuJoCo aircraft: trim in steady level flight and the linear
+model about it (thesis Sections 3.5, 4.1; docs/aircraft.md).
+
+Trim: the aircraft flies along world +x at speed V with its body pitched by θ; in a frame
+moving with it the state is at rest, so the trim is the state where every generalized
+acceleration vanishes: M q̈ = 0 on the free joint's surge, heave and pitch rows and on
+every wing hinge (the lateral rows vanish by symmetry and are reported in the residual).
+Unknowns: θ (= angle of attack in level flight), elevator, thrust and all hinge angles.
+Newton's method with a finite-difference Jacobian, with continuation in the load level
+(gravity and air density scaled together from a fraction to 1, so the angle of attack
+stays near its final value while the wings bend) for the large deflection of a very
+flexible wing.
+
+Linear model: ``mjd_transitionFD`` about the trimmed flight with the exact inversion of
+the Euler step (:func:`avc_mj.mj.linearize._invert_euler`); MuJoCo's free-joint state is
+the world position, the body-frame rotation and the world velocity and body rates of the
+origin, i.e. the states of a frame moving with the trim, turned into the named flight
+states by :func:`avc_mj.physics.flight.flight_state_transform`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import control
+import mujoco
+import numpy as np
+
+from avc_mj.controllers import signals as sig
+from avc_mj.mj.aero_callback import installed
+from avc_mj.mj.aircraft import AircraftMJ
+from avc_mj.mj.aircraft_aero import AircraftAero
+from avc_mj.mj.integrator import temporary_options
+from avc_mj.mj.linearize import _invert_euler
+from avc_mj.physics import flight
+
+#: Load levels of the continuation (numerical, not physical).
+CONTINUATION = (0.25, 0.5, 0.75, 1.0)
+#: Converged: every generalized force residual below this fraction of the weight (N, N·m).
+RESIDUAL_OF_WEIGHT = 1e-8
+
+
+@dataclass
+class MJTrim:
+    """A trimmed MuJoCo aircraft state."""
+
+    speed_m_s: float
+    pitch_rad: float
+    elevator_rad: float
+    thrust_n: float
+    qpos: np.ndarray
+    qvel: np.ndarray
+    ctrl: np.ndarray
+    residual: float
+    converged: bool
+    iterations: int
+
+
+def _quat_pitch(theta: float) -> np.ndarray:
+    """Quaternion (w, x, y, z) of a nose-up pitch θ (rotation about −y)."""
+    return np.array([np.cos(theta / 2), 0.0, -np.sin(theta / 2), 0.0])
+
+
+def trim(
+    ac: AircraftMJ,
+    speed_m_s: float | None = None,
+    tol: float = 1e-10,
+    max_iter: int = 40,
+    initial_pitch_rad: float = 0.05,
+) -> MJTrim:
+    """Steady level flight of the MuJoCo aircraft (module docstring)."""
+    m = ac.model
+    U = ac.config.flight.speed_m_s if speed_m_s is None else float(speed_m_s)
+    cb = AircraftAero(ac)
+    d = mujoco.MjData(m)
+    wing = ac.wing_dofs
+    wing_q = np.array([m.jnt_qposadr[m.dof_jntid[i]] for i in wing], dtype=int)
+    rows = np.r_[0, 2, 4, wing]
+    n = 3 + len(wing)
+    z = np.zeros(n)
+    z[0] = initial_pitch_rad
+    g0, rho0 = m.opt.gravity.copy(), cb.rho_kg_m3
+    res_out = np.zeros(m.nv)
+    weight = float(np.sum(m.body_mass)) * float(np.linalg.norm(g0))
+
+    def state(z: np.ndarray) -> None:
+        d.qpos[:] = m.qpos0
+        d.qpos[3:7] = _quat_pitch(z[0])
+        d.qpos[wing_q] = z[3:]
+        d.qvel[:] = 0.0
+        d.qvel[0] = U
+        d.ctrl[:] = 0.0
+        d.ctrl[ac.thrust_actuator] = z[2]
+        d.ctrl[ac.control_actuators["elevator"]] = z[1]
+
+    def resid(z: np.ndarray) -> np.ndarray:
+        state(z)
+        mujoco.mj_forward(m, d)
+        mujoco.mj_mulM(m, d, res_out, d.qacc)
+        return res_out.copy()
+
+    total_it = 0
+    converged = False
+    try:
+        with installed(cb):
+            levels = CONTINUATION if len(wing) else (1.0,)
+            for level in levels:
+                m.opt.gravity[:] = g0 * level
+                cb.rho_kg_m3 = rho0 * level
+                converged = False
+                for _ in range(max_iter):
+                    total_it += 1
+                    r = resid(z)[rows]
+                    J = np.empty((n, n))
+                    for k in range(n):
+                        h = 1e-7
+                        zp = z.copy()
+                        zp[k] += h
+                        J[:, k] = (resid(zp)[rows] - r) / h
+                    step = np.linalg.solve(J, -r)
+                    # backtracking: never accept a step that raises the residual tenfold
+                    lam = 1.0
+                    while lam > 1e-3 and np.abs(resid(z + lam * step)[rows]).max() > 10 * max(
+                        np.abs(r).max(), 1e-12
+                    ):
+                        lam *= 0.5
+                    z = z + lam * step
+                    if np.abs(step).max() < 1e-9 and lam == 1.0:
+                        converged = True
+                        break
+            full = resid(z)
+    finally:
+        m.opt.gravity[:] = g0
+        cb.rho_kg_m3 = rho0
+    state(z)
+    return MJTrim(
+        U,
+        float(z[0]),
+        float(z[1]),
+        float(z[2]),
+        d.qpos.copy(),
+        d.qvel.copy(),
+        d.ctrl.copy(),
+        float(np.abs(full).max()),
+        bool(converged and np.abs(full).max() < RESIDUAL_OF_WEIGHT * weight),
+        total_it,
+    )
+
+
+def linearize(ac: AircraftMJ, tr: MJTrim, eps: float = 1e-6) -> control.StateSpace:
+    """Continuous linear model about the trimmed flight, named flight states (module
+    docstring): R, (φ, θ, ψ), hinge angles, V_body, ω_body, hinge rates."""
+    m = ac.model
+    cb = AircraftAero(ac)
+    d = mujoco.MjData(m)
+    d.qpos[:], d.qvel[:], d.ctrl[:] = tr.qpos, tr.qvel, tr.ctrl
+    nv = m.nv
+    Ad = np.zeros((2 * nv, 2 * nv))
+    Bd = np.zeros((2 * nv, m.nu))
+    with installed(cb), temporary_options(m, m.opt.timestep, "euler"):
+        mujoco.mj_forward(m, d)
+        M = np.zeros((nv, nv))
+        mujoco.mj_fullM(m, d, M)
+        mujoco.mjd_transitionFD(m, d, eps, True, Ad, Bd, None, None)
+    Ac, Bc = _invert_euler(m, M, Ad, Bd, m.opt.timestep)
+    T = flight.flight_state_transform(tr.pitch_rad, tr.speed_m_s, nv - 6)
+    A = T @ Ac @ np.linalg.inv(T)
+    cols = ac.input_actuators()
+    B = (T @ Bc)[:, cols]
+    joints = [m.joint(int(m.dof_jntid[i])).name for i in ac.wing_dofs]
+    states = (
+        sig.family(sig.POSITION, 3)
+        + list(sig.EULER)
+        + [sig.indexed(sig.JOINT_POSITION, j) for j in joints]
+        + sig.family(sig.BODY_VELOCITY, 3)
+        + sig.family(sig.BODY_RATE, 3)
+        + [sig.indexed(sig.JOINT_VELOCITY, j) for j in joints]
+    )
+    return control.ss(
+        A,
+        B,
+        np.eye(2 * nv),
+        np.zeros((2 * nv, len(cols))),
+        states=states,
+        inputs=ac.input_names(),
+        outputs=states,
+        name=f"{ac.config.name}_mujoco",
+    )
+
+
+def tip_of(ac: AircraftMJ, qpos: np.ndarray) -> tuple[float, float, float]:
+    """Right tip rise (m), spanwise station |y| (m) and twist (rad) relative to the root, in
+    body axes (the inboard shift is the half-span minus the station)."""
+    m = ac.model
+    d = mujoco.MjData(m)
+    d.qpos[:] = qpos
+    mujoco.mj_kinematics(m, d)
+    R0 = d.xmat[ac.body_id].reshape(3, 3)
+    span = ac.config.wing.span_m
+    tip_body = int(ac.segment_bodies["right"][-1])
+    site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "right_tip")
+    if site >= 0:
+        p = d.site_xpos[site]
+    rel = R0.T @ (p - d.xpos[ac.body_id])
+    Rt = R0.T @ d.xmat[tip_body].reshape(3, 3)
+    # twist: elevation of the tip chord axis about the tip's span axis
+    twist = float(np.arctan2(Rt[2, 0], Rt[0, 0]))
+    del span
+    return float(rel[2]), float(-rel[1]), twist

@@ -1,0 +1,420 @@
+"""The modal formulation of the free aircraft (thesis chapter 3, Eq. 3.26; docs/aircraft.md).
+
+Coordinates ξ = [r (3), φ (3), q_R, q_L]: the body origin's translation and the body's
+small rotation, then the Galerkin coordinates of each cantilever half-wing (bending φ_i,
+torsion ψ_j, in-plane bending with the bending shapes), in body axes. A point of wing side
+σ (+1 right, −1 left) at span s and chord offset x_c (forward of the EA) is at
+
+    r = p0(s) + A(s) q + x_c (x̂ + ρ(s) × x̂),   p0 = (0, −σ s, 0),
+    A q = (v, 0, w),   ρ = Γ q = (−σ w′, −θ, σ v′),
+
+linear in q (undeformed wing). The mass matrix M = ∫ (m J0ᵀJ0 + S (J0ᵀJ1 + J1ᵀJ0) +
+I_θ J1ᵀJ1) ds over both wings plus the rigid parts: the inertial coupling of the wings
+with the body runs through the first (S = ∫ x_c dm) and second (I_θ) moments of the
+section mass. The generalized forces (:meth:`AircraftModal.forces`) are the strip loads
+of :func:`avc_mj.physics.flight.strip_forces` on the deformed modal geometry, gravity,
+thrust, the elastic and damping forces and the patches; they are exact in the body's
+attitude and linear in the wing's kinematics. Trim solves forces = 0 in level flight;
+the linear model differentiates the accelerations M⁻¹ Q in a frame moving with the trim
+(no velocity-quadratic inertia terms there, since the trim is at rest in it).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import control
+import numpy as np
+
+from avc_mj.config.aircraft import AircraftConfig
+from avc_mj.controllers import signals as sig
+from avc_mj.core.errors import AvcMjError
+from avc_mj.modal.model import ModalModel
+from avc_mj.physics import flight
+from avc_mj.physics.sections import lowest_omega
+from avc_mj.physics.shapes import bending_shape, torsion_shape
+
+
+def skew(v: np.ndarray) -> np.ndarray:
+    """[v]× with [v]× a = v × a (last axis of v)."""
+    v = np.asarray(v, dtype=float)
+    out = np.zeros(v.shape[:-1] + (3, 3))
+    out[..., 0, 1], out[..., 0, 2] = -v[..., 2], v[..., 1]
+    out[..., 1, 0], out[..., 1, 2] = v[..., 2], -v[..., 0]
+    out[..., 2, 0], out[..., 2, 1] = -v[..., 1], v[..., 0]
+    return out
+
+
+def rodrigues(rho: np.ndarray) -> np.ndarray:
+    """Rotation matrices exp([ρ]×) of rotation vectors (..., 3)."""
+    rho = np.asarray(rho, dtype=float)
+    ang = np.linalg.norm(rho, axis=-1)[..., None, None]
+    k = skew(rho)
+    small = ang < 1e-8
+    a = np.where(small, 1.0, np.sin(ang) / np.where(small, 1.0, ang))
+    b = np.where(small, 0.5, (1.0 - np.cos(ang)) / np.where(small, 1.0, ang) ** 2)
+    return np.eye(3) + a * k + b * (k @ k)
+
+
+@dataclass
+class ModalTrim:
+    pitch_rad: float
+    elevator_rad: float
+    thrust_n: float
+    q: np.ndarray
+    residual: float
+    converged: bool
+    iterations: int
+
+
+class AircraftModal:
+    """Rigid body + Galerkin half-wings in body axes (module docstring).
+
+    Parameters
+    ----------
+    cfg : AircraftConfig
+        The aircraft; mode counts from ``cfg.model``.
+    rigid : bool
+        Rigid wings (their coordinates are dropped from the linear model and held at 0).
+    gravity : bool
+        False: no gravity (in vacuo).
+    """
+
+    def __init__(self, cfg: AircraftConfig, rigid: bool = False, gravity: bool = True) -> None:
+        self.cfg = cfg
+        self.rigid = rigid
+        self.g = cfg.flight.gravity_m_s2 if gravity else 0.0
+        mm = cfg.model
+        self.nb, self.nt = mm.bending_modes, mm.torsion_modes
+        self.nl = mm.lag_modes if cfg.has_lag else 0
+        self.nw = self.nb + self.nt + self.nl
+        self.wing = ModalModel(cfg.wing, self.nb, self.nt)
+        self.n = 6 + 2 * self.nw
+        self._stiffness()
+        self._mass()
+        self._strips()
+
+    # -- shapes ------------------------------------------------------------------------
+    def _shape_rows(self, s: np.ndarray, side: int) -> tuple[np.ndarray, np.ndarray]:
+        """A (ns, 3, nw) and Γ (ns, 3, nw) at stations s of wing ``side``."""
+        L, sign = self.cfg.wing.span_m, self.cfg.wing.model.bending_sign
+        nb, nt, nl = self.nb, self.nt, self.nl
+        A = np.zeros((len(s), 3, self.nw))
+        G = np.zeros((len(s), 3, self.nw))
+        for i in range(nb):
+            A[:, 2, i] = bending_shape(i + 1, s, L, 0, sign)
+            G[:, 0, i] = -side * bending_shape(i + 1, s, L, 1, sign)
+        for j in range(nt):
+            G[:, 1, nb + j] = -torsion_shape(j + 1, s, L)
+        for i in range(nl):
+            A[:, 0, nb + nt + i] = bending_shape(i + 1, s, L, 0, sign)
+            G[:, 2, nb + nt + i] = side * bending_shape(i + 1, s, L, 1, sign)
+        return A, G
+
+    def _cols(self, side: int) -> slice:
+        start = 6 if side > 0 else 6 + self.nw
+        return slice(start, start + self.nw)
+
+    # -- structure -----------------------------------------------------------------------
+    def _stiffness(self) -> None:
+        w = self.wing
+        nbt = self.nb + self.nt
+        K = np.zeros((self.nw, self.nw))
+        D = np.zeros((self.nw, self.nw))
+        K[:nbt, :nbt], D[:nbt, :nbt] = w.K, w.D
+        if self.nl:
+            q = w.quad
+            sh = np.array(
+                [bending_shape(i + 1, q.s_m, w.span_m, 2, w.wing.model.bending_sign) for i in range(self.nl)]
+            )
+            ei = np.array(
+                [self.cfg.wing.structure.section_at(float(x)).ei_lag_nm2 for x in q.s_m]
+            )
+            K[nbt:, nbt:] = (sh * (q.weight_m * ei)) @ sh.T
+        self.K_wing, self.D_wing = K, D
+        self.Eu_wing = np.vstack([w.Eu, np.zeros((self.nl, w.Eu.shape[1]))])
+
+    def _mass(self) -> None:
+        n = self.n
+        M = np.zeros((n, n))
+        for m, c, inertia in flight.rigid_part_masses(self.cfg):
+            M[:6, :6] += _rigid_block(m, c, inertia)
+        q = self.wing.quad
+        p = self.wing.sections.arrays(q.s_m)
+        xhat = skew(np.array([1.0, 0.0, 0.0]))
+        for side in (1, -1):
+            A, G = self._shape_rows(q.s_m, side)
+            ns = len(q.s_m)
+            J0 = np.zeros((ns, 3, n))
+            J1 = np.zeros((ns, 3, n))
+            p0 = np.column_stack([np.zeros(ns), -side * q.s_m, np.zeros(ns)])
+            J0[:, :, :3] = np.eye(3)
+            J0[:, :, 3:6] = -skew(p0)
+            J0[:, :, self._cols(side)] = A
+            J1[:, :, 3:6] = -xhat
+            J1[:, :, self._cols(side)] = -xhat @ G
+            w = q.weight_m[:, None, None]
+            mass, first = p["mass_kg_m"], -p["mass_kg_m"] * p["cg_offset_m"]
+            t0 = np.transpose(J0, (0, 2, 1))
+            t1 = np.transpose(J1, (0, 2, 1))
+            M += np.sum(
+                w
+                * (
+                    mass[:, None, None] * (t0 @ J0)
+                    + first[:, None, None] * (t0 @ J1 + t1 @ J0)
+                    + p["inertia_kg_m"][:, None, None] * (t1 @ J1)
+                ),
+                axis=0,
+            )
+        self.M = 0.5 * (M + M.T)
+        self.mass_kg = float(self.M[0, 0])
+
+    def mass_properties(self) -> tuple[float, np.ndarray, np.ndarray]:
+        """Total mass, cg and inertia about the cg from the rigid block of M."""
+        m = self.M[0, 0]
+        sc = self.M[3:6, :3] / m  # m [c]×
+        c = np.array([sc[2, 1], sc[0, 2], sc[1, 0]])
+        j_o = self.M[3:6, 3:6]
+        return float(m), c, j_o - m * (c @ c * np.eye(3) - np.outer(c, c))
+
+    def stiffness(self) -> np.ndarray:
+        K = np.zeros((self.n, self.n))
+        for side in (1, -1):
+            c = self._cols(side)
+            K[c, c] = self.K_wing
+        return K
+
+    def vacuum_omegas(self) -> np.ndarray:
+        """Natural frequencies of the free-free aircraft in vacuo, rad/s (ascending)."""
+        import scipy.linalg
+
+        w2 = scipy.linalg.eigh(self.stiffness(), self.M, eigvals_only=True)
+        return np.sqrt(np.clip(w2, 0.0, None))
+
+    # -- aerodynamics --------------------------------------------------------------------
+    def _strips(self) -> None:
+        cfg = self.cfg
+        n = cfg.model.wing_strips
+        edges = np.linspace(0.0, cfg.wing.span_m, n + 1)
+        self.wing_tables = {}
+        self.wing_shapes = {}
+        for side in (1, -1):
+            self.wing_tables[side] = flight.wing_strip_table(cfg, edges[:-1], edges[1:], side)
+            self.wing_shapes[side] = self._shape_rows(0.5 * (edges[:-1] + edges[1:]), side)
+        self.tails = flight.StripTable.concatenate(
+            [flight.surface_strips(cfg.horizontal_tail), flight.surface_strips(cfg.vertical_tail)]
+        )
+
+    def forces(
+        self,
+        C: np.ndarray,
+        v_world: np.ndarray,
+        omega_b: np.ndarray,
+        q: np.ndarray,
+        qd: np.ndarray,
+        u: np.ndarray,
+    ) -> np.ndarray:
+        """Generalized forces [F_body, M_body, Q_R, Q_L] of the state and inputs
+        u = [thrust, elevator, aileron, rudder, w_gust, V...] (module docstring)."""
+        rho = self.cfg.flight.rho_kg_m3
+        wind_b = C.T @ np.array([0.0, 0.0, u[4]])
+        vb = C.T @ v_world - wind_b
+        controls = u[1:4]
+        Q = np.zeros(self.n)
+
+        def loads(t: flight.StripTable, xs, ns, v):  # noqa: ANN001, ANN202
+            """Strip force, couple and a.c. arm from the rate point's air velocity v."""
+            uc, un = np.sum(v * xs, axis=1), np.sum(v * ns, axis=1)
+            delta = flight.strip_deflections(t, controls)
+            _, fc, fn, mo = flight.strip_forces(
+                uc, un, rho, t.chord_m, t.lift_slope_per_rad, t.cl0, t.cd0, t.cm0, delta,
+                t.dcl_per_rad, t.dcm_per_rad, t.dcd_per_rad,
+            )  # fmt: skip
+            F = (fc[:, None] * xs + fn[:, None] * ns) * t.width_m[:, None]
+            tau = (mo * t.width_m)[:, None] * np.cross(xs, ns)
+            arm = t.ac_fwd_m[:, None] * xs
+            return F, tau, arm
+
+        # tails: rigid, in body axes
+        t = self.tails
+        pr = t.point_m - t.rate_aft_m[:, None] * t.chord_axis
+        F, tau, arm = loads(t, t.chord_axis, t.normal_axis, vb + np.cross(omega_b, pr))
+        Q[:3] += F.sum(0)
+        Q[3:6] += (np.cross(t.point_m + arm, F) + tau).sum(0)
+        for side in (1, -1):
+            cols = self._cols(side)
+            qs, qds = q[cols.start - 6 : cols.stop - 6], qd[cols.start - 6 : cols.stop - 6]
+            t = self.wing_tables[side]
+            A, G = self.wing_shapes[side]
+            p = t.point_m + A @ qs
+            rho_e, rho_d = G @ qs, G @ qds
+            R = rodrigues(rho_e)
+            xs, ns = R[:, :, 0], R[:, :, 2]
+            # velocity of the rate point: body motion + elastic rates (linear kinematics)
+            pr = p - t.rate_aft_m[:, None] * xs
+            vel = (
+                vb + np.cross(omega_b, pr) + A @ qds - t.rate_aft_m[:, None] * np.cross(rho_d, xs)
+            )
+            F, tau, arm = loads(t, xs, ns, vel)
+            Q[:3] += F.sum(0)
+            Q[3:6] += (np.cross(p + arm, F) + tau).sum(0)
+            Q[cols] += np.einsum("kin,ki->n", A, F) + np.einsum(
+                "kin,ki->n", G, np.cross(arm, F) + tau
+            )
+            Q[cols] -= self.K_wing @ qs + self.D_wing @ qds
+            nv = self.Eu_wing.shape[1]
+            if nv:
+                k0 = 5 + (0 if side > 0 else nv)
+                Q[cols] += self.Eu_wing @ u[k0 : k0 + nv]
+        # gravity (exact in the attitude), thrust
+        g_b = C.T @ np.array([0.0, 0.0, -self.g])
+        Q[:3] += self.mass_kg * g_b
+        first = self.M[3:6, :3] / 1.0  # m [c]×
+        c_m = np.array([first[2, 1], first[0, 2], first[1, 0]]) + self.M[:3, 6:] @ q
+        Q[3:6] += np.cross(c_m, g_b)
+        Q[6:] += self.M[6:, :3] @ g_b
+        thrust = np.array([u[0], 0.0, 0.0])
+        Q[:3] += thrust
+        Q[3:6] += np.cross([self.cfg.thrust_x_m, 0.0, self.cfg.thrust_z_m], thrust)
+        return Q
+
+    @property
+    def n_inputs(self) -> int:
+        return 5 + 2 * self.Eu_wing.shape[1]
+
+    def input_names(self) -> list[str]:
+        return [sig.THRUST, sig.ELEVATOR, sig.AILERON, sig.RUDDER, sig.GUST] + sig.family(
+            sig.VOLTAGE, 2 * self.Eu_wing.shape[1]
+        )
+
+    # -- zero order: trim ----------------------------------------------------------------
+    def trim(self, speed_m_s: float | None = None, tol: float = 1e-9, max_iter: int = 30) -> ModalTrim:
+        """Steady level flight: pitch (= AoA), elevator, thrust and the static q (linear)."""
+        U = self.cfg.flight.speed_m_s if speed_m_s is None else speed_m_s
+        nq = 0 if self.rigid else 2 * self.nw
+        rows = np.r_[0, 2, 4, 6 : 6 + nq]
+        z = np.zeros(3 + nq)
+        z[0] = 0.05
+
+        def resid(z: np.ndarray) -> np.ndarray:
+            q = np.zeros(2 * self.nw)
+            q[:nq] = z[3:]
+            u = np.zeros(self.n_inputs)
+            u[0], u[1] = z[2], z[1]
+            C = flight.attitude(0.0, z[0], 0.0)
+            return self.forces(C, np.array([U, 0.0, 0.0]), np.zeros(3), q, 0 * q, u)[rows]
+
+        scale = 1.0
+        for it in range(max_iter):
+            r = resid(z)
+            J = np.empty((len(z), len(z)))
+            for k in range(len(z)):
+                h = 1e-7 * max(1.0, abs(z[k]))
+                zp, zm = z.copy(), z.copy()
+                zp[k] += h
+                zm[k] -= h
+                J[:, k] = (resid(zp) - resid(zm)) / (2 * h)
+            step = np.linalg.solve(J, -r)
+            z = z + step
+            if np.abs(step[:3]).max() < tol and (nq == 0 or np.abs(step[3:]).max() < tol * scale):
+                res = float(np.abs(resid(z)).max())
+                q = np.zeros(2 * self.nw)
+                q[:nq] = z[3:]
+                return ModalTrim(z[0], z[1], z[2], q, res, True, it + 1)
+        q = np.zeros(2 * self.nw)
+        q[:nq] = z[3:]
+        return ModalTrim(z[0], z[1], z[2], q, float(np.abs(resid(z)).max()), False, max_iter)
+
+    # -- first order: the linear model ---------------------------------------------------
+    def linearize(self, trim: ModalTrim, speed_m_s: float | None = None) -> control.StateSpace:
+        """Continuous linear model about ``trim`` with the named flight states."""
+        U = self.cfg.flight.speed_m_s if speed_m_s is None else speed_m_s
+        keep = np.arange(6 if self.rigid else self.n)
+        nk = len(keep)
+        C0 = flight.attitude(0.0, trim.pitch_rad, 0.0)
+        u0 = np.zeros(self.n_inputs)
+        u0[0], u0[1] = trim.thrust_n, trim.elevator_rad
+        Minv = np.linalg.inv(self.M[np.ix_(keep, keep)])
+
+        def accel(x: np.ndarray, u: np.ndarray) -> np.ndarray:
+            q = trim.q.copy()
+            qd = np.zeros(2 * self.nw)
+            if not self.rigid:
+                q += x[6:nk]
+                qd += x[nk + 6 :]
+            C = C0 @ rodrigues(x[3:6])
+            v = np.array([U, 0.0, 0.0]) + x[nk : nk + 3]
+            Q = self.forces(C, v, x[nk + 3 : nk + 6], q, qd, u)[keep]
+            a = Minv @ Q
+            a[:3] = C0 @ a[:3]
+            return a
+
+        x0 = np.zeros(2 * nk)
+        A = np.zeros((2 * nk, 2 * nk))
+        B = np.zeros((2 * nk, self.n_inputs))
+        A[:nk, nk:] = np.eye(nk)
+        for k in range(2 * nk):
+            h = 1e-6
+            xp, xm = x0.copy(), x0.copy()
+            xp[k] += h
+            xm[k] -= h
+            A[nk:, k] = (accel(xp, u0) - accel(xm, u0)) / (2 * h)
+        for k in range(self.n_inputs):
+            h = 1e-6 * max(1.0, abs(u0[k]))
+            up, um = u0.copy(), u0.copy()
+            up[k] += h
+            um[k] -= h
+            B[nk:, k] = (accel(x0, up) - accel(x0, um)) / (2 * h)
+        T = flight.flight_state_transform(trim.pitch_rad, U, nk - 6)
+        A = T @ A @ np.linalg.inv(T)
+        B = T @ B
+        flex = [] if self.rigid else sig.family(sig.MODAL_POSITION, 2 * self.nw)
+        flex_d = [] if self.rigid else sig.family(sig.MODAL_RATE, 2 * self.nw)
+        states = (
+            sig.family(sig.POSITION, 3)
+            + list(sig.EULER)
+            + flex
+            + sig.family(sig.BODY_VELOCITY, 3)
+            + sig.family(sig.BODY_RATE, 3)
+            + flex_d
+        )
+        return control.ss(
+            A,
+            B,
+            np.eye(2 * nk),
+            np.zeros((2 * nk, self.n_inputs)),
+            states=states,
+            inputs=self.input_names(),
+            outputs=states,
+            name=f"{self.cfg.name}_modal",
+        )
+
+    def flex_kinds(self) -> list[tuple[int, str]]:
+        """(side, kind) of each flexible state q[k] (side +1 right, −1 left)."""
+        kinds = ["flap"] * self.nb + ["twist"] * self.nt + ["lag"] * self.nl
+        return [(1, k) for k in kinds] + [(-1, k) for k in kinds]
+
+    def tip(self, q: np.ndarray) -> tuple[float, float, float]:
+        """Right tip rise (m), inboard shift (m, 0: linear kinematics) and twist (rad)."""
+        L = self.cfg.wing.span_m
+        A, G = self._shape_rows(np.array([L]), 1)
+        qs = q[: self.nw]
+        return float((A @ qs)[0, 2]), 0.0, float(-(G @ qs)[0, 1])
+
+
+def _rigid_block(m: float, c: np.ndarray, inertia_c: np.ndarray) -> np.ndarray:
+    """6 × 6 mass matrix of a rigid part about the body origin (translation, rotation)."""
+    out = np.zeros((6, 6))
+    out[:3, :3] = m * np.eye(3)
+    out[:3, 3:] = -m * skew(c)
+    out[3:, :3] = m * skew(c)
+    out[3:, 3:] = inertia_c + m * (c @ c * np.eye(3) - np.outer(c, c))
+    return out
+
+
+def check_converged(trim: ModalTrim, what: str) -> None:
+    if not trim.converged:
+        raise AvcMjError(f"{what}: modal trim did not converge (residual {trim.residual:.3g})")
+
+
+__all__ = ["AircraftModal", "ModalTrim", "lowest_omega"]
