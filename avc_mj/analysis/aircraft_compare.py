@@ -1,0 +1,264 @@
+"""The aircraft's two models side by side: trim, labelled eigenvalues, and the comparison.
+
+Labels (:func:`label_modes`): each eigenvector's kinetic energy is split between the
+rigid-body and the wing coordinates. A mode is a flight mode when the rigid share is larger:
+longitudinal (u, w, q, θ) or lateral (v, p, r, φ, ψ); longitudinal pairs: the slower is
+the phugoid, the faster the short period; lateral: the pair is the dutch roll, the fastest
+real root the roll, the slowest the spiral. Wing modes: the kind (flap, twist, lag) with
+the largest share, symmetric when the right and left wing states move alike, else
+antisymmetric, numbered by frequency within their kind and symmetry.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import control
+import mujoco
+import numpy as np
+
+from avc_mj.config.aircraft import AircraftConfig
+from avc_mj.controllers import signals as sig
+from avc_mj.mj.aircraft import build_aircraft, mass_properties
+from avc_mj.mj.aircraft_trim import MJTrim, linearize, tip_of, trim
+from avc_mj.modal.aircraft import AircraftModal, ModalTrim
+from avc_mj.physics.flight import euler_rate_map
+
+#: |λ| below this (1/s) is a neutral root (position, heading): numerical zero.
+NEUTRAL_RAD_S = 1e-4
+FLIGHT_MODES = ("phugoid", "short period", "dutch roll", "roll", "spiral")
+
+
+@dataclass
+class FlexState:
+    side: int  # +1 right, −1 left
+    kind: str  # flap | twist | lag
+    scale: float  # tip rotation per unit of the state (rad)
+    index: int  # hinge number or mode number, to pair right and left
+
+
+def mj_flex_states(sys: control.StateSpace) -> list[FlexState]:
+    """Flexible states of a MuJoCo aircraft model (``qpos[right_flap3]`` ...). Scale
+    √N per hinge of a chain of N: the sum of squares then bounds the squared tip rotation
+    (Cauchy–Schwarz), comparable with the modal coordinates' tip measure."""
+    out = []
+    for name in sys.state_labels:
+        base, key = sig.parse(name)
+        if base != sig.JOINT_POSITION:
+            continue
+        side_s, joint = key.split("_", 1)
+        kind = joint.rstrip("0123456789")
+        out.append(FlexState(1 if side_s == "right" else -1, kind, 1.0, int(joint[len(kind) :])))
+    for f in out:
+        f.scale = float(np.sqrt(sum(1 for g in out if g.side == f.side and g.kind == f.kind)))
+    return out
+
+
+def modal_flex_states(mo: AircraftModal) -> list[FlexState]:
+    """Flexible states of the modal formulation: tip rotation per unit coordinate."""
+    L = mo.cfg.wing.span_m
+    out = []
+    counts: dict[tuple[int, str], int] = {}
+    for side, kind in mo.flex_kinds():
+        i = counts.get((side, kind), 0) + 1
+        counts[(side, kind)] = i
+        # bending shapes: |φ(L)| = 2, so the tip "rotation" w_tip/L = 2/L per unit
+        scale = 1.0 if kind == "twist" else 2.0 / L
+        out.append(FlexState(side, kind, scale, i))
+    return out
+
+
+def label_modes(
+    sys: control.StateSpace,
+    flex: list[FlexState],
+    mass: np.ndarray,
+    pitch_rad: float,
+) -> list[dict]:
+    """Labelled eigenvalues (one per complex pair), sorted by |λ|.
+
+    ``mass`` is the model's mass matrix in its position coordinates (translation, body
+    rotation, wing states) at trim: each mode is split by its kinetic energy
+    |λ|² vᴴ M v into the rigid-body (surge/heave/pitch vs sway/roll/yaw) and the wing
+    parts (flap, twist, lag), which is the same measure in both models.
+    """
+    lam, vec = np.linalg.eig(sys.A)
+    nf = len(flex)
+    nq = 6 + nf
+    E = euler_rate_map(0.0, pitch_rad, 0.0)
+    out = []
+    for k in np.argsort(np.abs(lam)):
+        lk = lam[k]
+        if lk.imag < 0:
+            continue
+        x = vec[:nq, k].copy()
+        x[3:6] = E @ x[3:6]  # Euler angles -> body rotation
+        Mx = mass @ x
+        part = np.real(np.conj(x) * Mx)  # energy share of each coordinate (sums to xᴴMx)
+        e_long, e_lat = part[[0, 2, 4]].sum(), part[[1, 3, 5]].sum()
+        e_flex = part[6:].sum()
+        entry = {"real": float(lk.real), "imag": float(lk.imag), "omega_rad_s": float(abs(lk))}
+        entry["damping_ratio"] = float(-lk.real / abs(lk)) if abs(lk) > 0 else float("nan")
+        if abs(lk) < NEUTRAL_RAD_S:
+            entry["label"], entry["group"] = "neutral", "neutral"
+        elif e_flex > e_long + e_lat:
+            kinds: dict[str, float] = {}
+            for f, e in zip(flex, part[6:], strict=True):
+                kinds[f.kind] = kinds.get(f.kind, 0.0) + e
+            kind = max(kinds, key=kinds.get)
+            fv = x[6:]
+            right = {(f.kind, f.index): v for f, v in zip(flex, fv, strict=True) if f.side > 0}
+            left = {(f.kind, f.index): v for f, v in zip(flex, fv, strict=True) if f.side < 0}
+            dot = sum((right[key] * np.conj(left.get(key, 0))).real for key in right)
+            sym = "symmetric" if dot >= 0 else "antisymmetric"
+            entry["label"], entry["group"] = f"{sym} {kind}", "wing"
+        else:
+            entry["group"] = "longitudinal" if e_long >= e_lat else "lateral"
+            entry["label"] = entry["group"]
+        out.append(entry)
+    _name_flight_modes(out)
+    counts: dict[str, int] = {}
+    for e in out:
+        if e["group"] == "wing":
+            counts[e["label"]] = counts.get(e["label"], 0) + 1
+            e["label"] = f"{e['label']} {counts[e['label']]}"
+    return out
+
+
+def _name_flight_modes(modes: list[dict]) -> None:
+    longc = [e for e in modes if e["group"] == "longitudinal" and e["imag"] > 0]
+    longr = [e for e in modes if e["group"] == "longitudinal" and e["imag"] == 0]
+    if longc:
+        longc.sort(key=lambda e: e["omega_rad_s"])
+        longc[0]["label"] = "phugoid"
+        for e in longc[1:]:
+            e["label"] = "short period"
+    for e in longr:
+        e["label"] = "short period (real)" if not longc[1:] else "longitudinal (real)"
+    latc = [e for e in modes if e["group"] == "lateral" and e["imag"] > 0]
+    latr = [e for e in modes if e["group"] == "lateral" and e["imag"] == 0]
+    for e in latc:
+        e["label"] = "dutch roll"
+    if latr:
+        latr.sort(key=lambda e: e["omega_rad_s"])
+        latr[0]["label"] = "spiral"
+        latr[-1]["label"] = "roll" if len(latr) > 1 else latr[-1]["label"]
+
+
+@dataclass
+class AircraftResult:
+    """One model's trim and labelled modes."""
+
+    model: str
+    pitch_rad: float
+    elevator_rad: float
+    thrust_n: float
+    tip_rise_m: float
+    tip_span_m: float
+    tip_twist_rad: float
+    residual: float
+    converged: bool
+    modes: list[dict]
+    system: control.StateSpace
+
+
+def mujoco_result(cfg: AircraftConfig, rigid: bool, with_modes: bool = True) -> AircraftResult:
+    ac = build_aircraft(cfg, rigid=rigid)
+    tr: MJTrim = trim(ac)
+    rise, span, twist = tip_of(ac, tr.qpos)
+    sys = linearize(ac, tr) if with_modes else None
+    modes = []
+    if with_modes:
+        d = mujoco.MjData(ac.model)
+        d.qpos[:] = tr.qpos
+        mujoco.mj_forward(ac.model, d)
+        M = np.zeros((ac.model.nv, ac.model.nv))
+        mujoco.mj_fullM(ac.model, d, M)
+        modes = label_modes(sys, mj_flex_states(sys), M, tr.pitch_rad)
+    return AircraftResult(
+        "mujoco", tr.pitch_rad, tr.elevator_rad, tr.thrust_n, rise, span, twist,
+        tr.residual, tr.converged, modes, sys,
+    )  # fmt: skip
+
+
+def modal_result(cfg: AircraftConfig, rigid: bool, with_modes: bool = True) -> AircraftResult:
+    mo = AircraftModal(cfg, rigid=rigid)
+    tm: ModalTrim = mo.trim()
+    rise, _, twist = mo.tip(tm.q)
+    sys = mo.linearize(tm) if with_modes else None
+    flex = [] if rigid else modal_flex_states(mo)
+    keep = 6 if rigid else mo.n
+    modes = label_modes(sys, flex, mo.M[:keep, :keep], tm.pitch_rad) if with_modes else []
+    return AircraftResult(
+        "modal", tm.pitch_rad, tm.elevator_rad, tm.thrust_n, rise, cfg.wing.span_m, twist,
+        tm.residual, tm.converged, modes, sys,
+    )  # fmt: skip
+
+
+def trim_summary(cfg: AircraftConfig, rigid: bool) -> dict:
+    """The ``avc-mj trim --json`` record (MuJoCo trim, mass properties of MuJoCo)."""
+    ac = build_aircraft(cfg, rigid=rigid)
+    m, c, inertia = mass_properties(ac)
+    tr = trim(ac)
+    rise, span, twist = tip_of(ac, tr.qpos)
+    return {
+        "aircraft": cfg.name,
+        "rigid": rigid,
+        "speed_m_s": cfg.flight.speed_m_s,
+        "mass_kg": m,
+        "cg_m": c.tolist(),
+        "inertia_kg_m2": inertia.tolist(),
+        "alpha_deg": float(np.degrees(tr.pitch_rad)),
+        "pitch_deg": float(np.degrees(tr.pitch_rad)),
+        "elevator_deg": float(np.degrees(tr.elevator_rad)),
+        "thrust_n": tr.thrust_n,
+        "tip_rise_m": rise,
+        "tip_span_m": span,
+        "tip_inboard_shift_m": cfg.wing.span_m - span,
+        "tip_twist_deg": float(np.degrees(twist)),
+        "residual": tr.residual,
+        "converged": tr.converged,
+    }
+
+
+def flight_mode(modes: list[dict], label: str) -> dict | None:
+    """The first mode with this label (None if absent)."""
+    for e in modes:
+        if e["label"] == label:
+            return e
+    return None
+
+
+def compare(cfg: AircraftConfig, rigid: bool) -> dict:
+    """MuJoCo vs modal: trim and the flight modes, relative differences."""
+    a, b = mujoco_result(cfg, rigid), modal_result(cfg, rigid)
+    rows = {}
+    for key in ("pitch_rad", "elevator_rad", "thrust_n", "tip_rise_m", "tip_twist_rad"):
+        x, y = getattr(a, key), getattr(b, key)
+        rows[key] = {"mujoco": x, "modal": y, "rel_diff": abs(x - y) / max(abs(y), 1e-12)}
+    modes = {}
+    for label in FLIGHT_MODES:
+        ma, mb = flight_mode(a.modes, label), flight_mode(b.modes, label)
+        if ma is None or mb is None:
+            modes[label] = {"mujoco": ma, "modal": mb, "rel_diff": None}
+            continue
+        za, zb = complex(ma["real"], ma["imag"]), complex(mb["real"], mb["imag"])
+        modes[label] = {
+            "mujoco": [za.real, za.imag],
+            "modal": [zb.real, zb.imag],
+            "rel_diff": abs(za - zb) / abs(zb),
+        }
+    wing = [
+        (x["label"], x["omega_rad_s"], x["damping_ratio"]) for x in a.modes if x["group"] == "wing"
+    ][:6]
+    wing_b = [
+        (x["label"], x["omega_rad_s"], x["damping_ratio"]) for x in b.modes if x["group"] == "wing"
+    ][:6]
+    return {
+        "aircraft": cfg.name,
+        "rigid": rigid,
+        "speed_m_s": cfg.flight.speed_m_s,
+        "trim": rows,
+        "flight_modes": modes,
+        "wing_modes": {"mujoco": wing, "modal": wing_b},
+        "converged": {"mujoco": a.converged, "modal": b.converged},
+    }
