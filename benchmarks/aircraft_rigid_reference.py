@@ -32,8 +32,19 @@ def _strips(cfg):  # noqa: ANN001, ANN202
             s0, s1 = L * k / n, L * (k + 1) / n
             s = 0.5 * (s0 + s1)
             cover = max(0.0, min(s1, cfg.aileron.end_m) - max(s0, cfg.aileron.start_m)) / (s1 - s0)
-            rows.append(((0.0, -side * s, 0.0), (0, 0, 1), s1 - s0, sec.chord_m, ea,
-                         w.aero.lift_slope_per_rad, w.aero.cd0, "aileron", side * cover))  # fmt: skip
+            rows.append(
+                (
+                    (0.0, -side * s, 0.0),
+                    (0, 0, 1),
+                    s1 - s0,
+                    sec.chord_m,
+                    ea,
+                    w.aero.lift_slope_per_rad,
+                    w.aero.cd0,
+                    "aileron",
+                    side * cover,
+                )
+            )
     for surf, normal, ctrl in (
         (cfg.horizontal_tail, (0, 0, 1), "elevator"),
         (cfg.vertical_tail, (0, 1, 0), "rudder"),
@@ -43,8 +54,19 @@ def _strips(cfg):  # noqa: ANN001, ANN202
             c = (k + 0.5) / m * surf.extent_m
             x = surf.x_m + (0.5 - surf.elastic_axis_chord) * surf.chord_m
             pt = (x, c - 0.5 * surf.extent_m, surf.z_m) if normal[2] else (x, 0.0, surf.z_m + c)
-            rows.append((pt, normal, surf.extent_m / m, surf.chord_m, surf.elastic_axis_chord,
-                         surf.lift_slope_per_rad, surf.cd0, ctrl, 1.0))  # fmt: skip
+            rows.append(
+                (
+                    pt,
+                    normal,
+                    surf.extent_m / m,
+                    surf.chord_m,
+                    surf.elastic_axis_chord,
+                    surf.lift_slope_per_rad,
+                    surf.cd0,
+                    ctrl,
+                    1.0,
+                )
+            )
     return rows
 
 
@@ -85,10 +107,18 @@ class Reference:
             alpha = np.arctan2(-un, uc)
             d = controls[ctrl] * gain
             if ctrl == "aileron":
-                dcl, dcm, dcd = cfg.aileron.lift_per_rad, cfg.aileron.moment_per_rad, cfg.aileron.drag_per_rad
+                dcl, dcm, dcd = (
+                    cfg.aileron.lift_per_rad,
+                    cfg.aileron.moment_per_rad,
+                    cfg.aileron.drag_per_rad,
+                )
             else:
                 s = cfg.horizontal_tail if ctrl == "elevator" else cfg.vertical_tail
-                dcl, dcm, dcd = s.control_lift_per_rad, s.control_moment_per_rad, s.control_drag_per_rad
+                dcl, dcm, dcd = (
+                    s.control_lift_per_rad,
+                    s.control_moment_per_rad,
+                    s.control_drag_per_rad,
+                )
             qd = 0.5 * rho * (uc * uc + un * un)
             cl = a * alpha + dcl * d
             cd = cd0 + dcd * abs(d)
@@ -176,6 +206,8 @@ if __name__ == "__main__":
     for U in (20.0, 25.0, 30.0):
         r = reference(cfg, U)
         lam = np.sort_complex(r["eigenvalues"])
-        print(f"V = {U:4.1f} m/s: pitch {np.degrees(r['pitch_rad']):8.4f} deg, elevator "
-              f"{np.degrees(r['elevator_rad']):8.4f} deg, thrust {r['thrust_n']:8.4f} N")  # fmt: skip
+        print(
+            f"V = {U:4.1f} m/s: pitch {np.degrees(r['pitch_rad']):8.4f} deg, elevator "
+            f"{np.degrees(r['elevator_rad']):8.4f} deg, thrust {r['thrust_n']:8.4f} N"
+        )
         print("   eigenvalues:", " ".join(f"{v.real:+.5f}{v.imag:+.5f}j" for v in lam))

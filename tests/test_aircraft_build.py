@@ -35,8 +35,16 @@ def _closed_form_mass(cfg):
     parts = [
         (p.mass_kg, [p.x_m, 0, p.z_m], np.diag(p.inertia_kg_m2)),
         (mb, [-b.length_m / 2, 0, 0], np.diag([0, 1, 1]) * mb * b.length_m**2 / 12),
-        (mh, [h.x_m, 0, 0], np.diag([h.extent_m**2, h.chord_m**2, h.extent_m**2 + h.chord_m**2]) * mh / 12),
-        (mv, [v.x_m, 0, v.extent_m / 2], np.diag([v.extent_m**2, v.extent_m**2 + v.chord_m**2, v.chord_m**2]) * mv / 12),
+        (
+            mh,
+            [h.x_m, 0, 0],
+            np.diag([h.extent_m**2, h.chord_m**2, h.extent_m**2 + h.chord_m**2]) * mh / 12,
+        ),
+        (
+            mv,
+            [v.x_m, 0, v.extent_m / 2],
+            np.diag([v.extent_m**2, v.extent_m**2 + v.chord_m**2, v.chord_m**2]) * mv / 12,
+        ),
         (mw, [0, -L / 2, 0], wing_i),
         (mw, [0, L / 2, 0], wing_i),
     ]

@@ -89,8 +89,9 @@ def test_flexible_trim_large_deflection_and_the_linear_limit(hale) -> None:
     tm = mo.trim()
     assert tm.converged
     assert mo.tip(tm.q)[0] < 0.9 * rise
-    light = hale.with_flight(rho_kg_m3=0.02 * hale.flight.rho_kg_m3,
-                             gravity_m_s2=0.02 * hale.flight.gravity_m_s2)  # fmt: skip
+    light = hale.with_flight(
+        rho_kg_m3=0.02 * hale.flight.rho_kg_m3, gravity_m_s2=0.02 * hale.flight.gravity_m_s2
+    )
     acl = build_aircraft(light)
     trl = trim(acl)
     mol = AircraftModal(light)
@@ -121,8 +122,20 @@ def test_cli_trim_json(hale, capsys) -> None:
     args = parser.parse_args(["trim", str(HALE), "--rigid", "--speed", "25", "--json"])
     assert args.func(args) == 0
     out = json.loads(capsys.readouterr().out)
-    keys = {"mass_kg", "cg_m", "inertia_kg_m2", "alpha_deg", "pitch_deg", "elevator_deg",
-            "thrust_n", "tip_rise_m", "tip_span_m", "tip_twist_deg", "residual", "converged"}  # fmt: skip
+    keys = {
+        "mass_kg",
+        "cg_m",
+        "inertia_kg_m2",
+        "alpha_deg",
+        "pitch_deg",
+        "elevator_deg",
+        "thrust_n",
+        "tip_rise_m",
+        "tip_span_m",
+        "tip_twist_deg",
+        "residual",
+        "converged",
+    }
     assert keys <= set(out)
     assert out["mass_kg"] == pytest.approx(75.4, rel=1e-12)
     assert out["alpha_deg"] == pytest.approx(7.2836, abs=1e-3)  # the reference's

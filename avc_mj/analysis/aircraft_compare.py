@@ -175,9 +175,18 @@ def mujoco_result(cfg: AircraftConfig, rigid: bool, with_modes: bool = True) -> 
         mujoco.mj_fullM(ac.model, d, M)
         modes = label_modes(sys, mj_flex_states(sys), M, tr.pitch_rad)
     return AircraftResult(
-        "mujoco", tr.pitch_rad, tr.elevator_rad, tr.thrust_n, rise, span, twist,
-        tr.residual, tr.converged, modes, sys,
-    )  # fmt: skip
+        "mujoco",
+        tr.pitch_rad,
+        tr.elevator_rad,
+        tr.thrust_n,
+        rise,
+        span,
+        twist,
+        tr.residual,
+        tr.converged,
+        modes,
+        sys,
+    )
 
 
 def modal_result(cfg: AircraftConfig, rigid: bool, with_modes: bool = True) -> AircraftResult:
@@ -189,9 +198,18 @@ def modal_result(cfg: AircraftConfig, rigid: bool, with_modes: bool = True) -> A
     keep = 6 if rigid else mo.n
     modes = label_modes(sys, flex, mo.M[:keep, :keep], tm.pitch_rad) if with_modes else []
     return AircraftResult(
-        "modal", tm.pitch_rad, tm.elevator_rad, tm.thrust_n, rise, cfg.wing.span_m, twist,
-        tm.residual, tm.converged, modes, sys,
-    )  # fmt: skip
+        "modal",
+        tm.pitch_rad,
+        tm.elevator_rad,
+        tm.thrust_n,
+        rise,
+        cfg.wing.span_m,
+        twist,
+        tm.residual,
+        tm.converged,
+        modes,
+        sys,
+    )
 
 
 def trim_summary(cfg: AircraftConfig, rigid: bool) -> dict:

@@ -215,5 +215,7 @@ def mass_properties(ac: AircraftMJ) -> tuple[float, np.ndarray, np.ndarray]:
     parts = []
     for b in range(1, m.nbody):
         r = d.ximat[b].reshape(3, 3)
-        parts.append((float(m.body_mass[b]), d.xipos[b].copy(), r @ np.diag(m.body_inertia[b]) @ r.T))
+        parts.append(
+            (float(m.body_mass[b]), d.xipos[b].copy(), r @ np.diag(m.body_inertia[b]) @ r.T)
+        )
     return combine_masses(parts)

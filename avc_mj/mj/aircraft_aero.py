@@ -71,10 +71,19 @@ class AircraftAero:
         v[:, 2] -= d.ctrl[self._gust]
         delta = flight.strip_deflections(t, d.ctrl[self._ctrl])
         alpha, fc, fn, mo = flight.strip_forces(
-            np.sum(v * xs, axis=1), np.sum(v * ns, axis=1), self.rho_kg_m3, t.chord_m,
-            t.lift_slope_per_rad, t.cl0, t.cd0, t.cm0, delta,
-            t.dcl_per_rad, t.dcm_per_rad, t.dcd_per_rad,
-        )  # fmt: skip
+            np.sum(v * xs, axis=1),
+            np.sum(v * ns, axis=1),
+            self.rho_kg_m3,
+            t.chord_m,
+            t.lift_slope_per_rad,
+            t.cl0,
+            t.cd0,
+            t.cm0,
+            delta,
+            t.dcl_per_rad,
+            t.dcm_per_rad,
+            t.dcd_per_rad,
+        )
         self.last_alpha_rad[:] = alpha
         F = (fc[:, None] * xs + fn[:, None] * ns) * t.width_m[:, None]
         tau = (mo * t.width_m)[:, None] * np.cross(xs, ns)

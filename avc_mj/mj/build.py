@@ -213,9 +213,7 @@ class _WingParts:
     n_patch: int
 
 
-def _wing_spec(
-    wing: WingConfig, n: int, mirror: bool = False
-) -> tuple[mujoco.MjSpec, _WingParts]:
+def _wing_spec(wing: WingConfig, n: int, mirror: bool = False) -> tuple[mujoco.MjSpec, _WingParts]:
     """A standalone spec of the wing clamped to the world, damping set, with MuJoCo's default
     options (a parent spec's options win on attach), not yet time-stepped. ``mirror``: the
     mirror image through the x-z plane (span along +y; see :func:`attach_wing`)."""

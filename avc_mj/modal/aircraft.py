@@ -125,11 +125,12 @@ class AircraftModal:
         if self.nl:
             q = w.quad
             sh = np.array(
-                [bending_shape(i + 1, q.s_m, w.span_m, 2, w.wing.model.bending_sign) for i in range(self.nl)]
+                [
+                    bending_shape(i + 1, q.s_m, w.span_m, 2, w.wing.model.bending_sign)
+                    for i in range(self.nl)
+                ]
             )
-            ei = np.array(
-                [self.cfg.wing.structure.section_at(float(x)).ei_lag_nm2 for x in q.s_m]
-            )
+            ei = np.array([self.cfg.wing.structure.section_at(float(x)).ei_lag_nm2 for x in q.s_m])
             K[nbt:, nbt:] = (sh * (q.weight_m * ei)) @ sh.T
         self.K_wing, self.D_wing = K, D
         self.Eu_wing = np.vstack([w.Eu, np.zeros((self.nl, w.Eu.shape[1]))])
@@ -227,9 +228,19 @@ class AircraftModal:
             uc, un = np.sum(v * xs, axis=1), np.sum(v * ns, axis=1)
             delta = flight.strip_deflections(t, controls)
             _, fc, fn, mo = flight.strip_forces(
-                uc, un, rho, t.chord_m, t.lift_slope_per_rad, t.cl0, t.cd0, t.cm0, delta,
-                t.dcl_per_rad, t.dcm_per_rad, t.dcd_per_rad,
-            )  # fmt: skip
+                uc,
+                un,
+                rho,
+                t.chord_m,
+                t.lift_slope_per_rad,
+                t.cl0,
+                t.cd0,
+                t.cm0,
+                delta,
+                t.dcl_per_rad,
+                t.dcm_per_rad,
+                t.dcd_per_rad,
+            )
             F = (fc[:, None] * xs + fn[:, None] * ns) * t.width_m[:, None]
             tau = (mo * t.width_m)[:, None] * np.cross(xs, ns)
             arm = t.ac_fwd_m[:, None] * xs
@@ -252,9 +263,7 @@ class AircraftModal:
             xs, ns = R[:, :, 0], R[:, :, 2]
             # velocity of the rate point: body motion + elastic rates (linear kinematics)
             pr = p - t.rate_aft_m[:, None] * xs
-            vel = (
-                vb + np.cross(omega_b, pr) + A @ qds - t.rate_aft_m[:, None] * np.cross(rho_d, xs)
-            )
+            vel = vb + np.cross(omega_b, pr) + A @ qds - t.rate_aft_m[:, None] * np.cross(rho_d, xs)
             F, tau, arm = loads(t, xs, ns, vel)
             Q[:3] += F.sum(0)
             Q[3:6] += (np.cross(p + arm, F) + tau).sum(0)
@@ -288,7 +297,9 @@ class AircraftModal:
         )
 
     # -- zero order: trim ----------------------------------------------------------------
-    def trim(self, speed_m_s: float | None = None, tol: float = 1e-9, max_iter: int = 30) -> ModalTrim:
+    def trim(
+        self, speed_m_s: float | None = None, tol: float = 1e-9, max_iter: int = 30
+    ) -> ModalTrim:
         """Steady level flight: pitch (= AoA), elevator, thrust and the static q (linear)."""
         U = self.cfg.flight.speed_m_s if speed_m_s is None else speed_m_s
         nq = 0 if self.rigid else 2 * self.nw

@@ -284,9 +284,10 @@ def euler_rate_map(roll_rad: float, pitch_rad: float, yaw_rad: float) -> FloatAr
     for k in range(3):
         d = np.zeros(3)
         d[k] = h
-        dc = (attitude(*(np.array([roll_rad, pitch_rad, yaw_rad]) + d)) - attitude(
-            *(np.array([roll_rad, pitch_rad, yaw_rad]) - d)
-        )) / (2 * h)
+        dc = (
+            attitude(*(np.array([roll_rad, pitch_rad, yaw_rad]) + d))
+            - attitude(*(np.array([roll_rad, pitch_rad, yaw_rad]) - d))
+        ) / (2 * h)
         w = c0.T @ dc  # skew-symmetric
         e[:, k] = [w[2, 1], w[0, 2], w[1, 0]]
     return e
