@@ -12,11 +12,11 @@ import os
 import sys
 from collections.abc import Sequence
 
-from avc_mj.cli import compare, identify, mjcf, modes, runs, slewing, stability
+from avc_mj.cli import aircraft, compare, identify, mjcf, modes, runs, slewing, stability
 from avc_mj.core import provenance
 from avc_mj.core.errors import AvcMjError
 
-SUBCOMMANDS = (modes, runs, mjcf, compare, stability, identify, slewing)
+SUBCOMMANDS = (modes, runs, mjcf, compare, stability, identify, slewing, aircraft)
 
 
 def versions() -> str:

@@ -14,8 +14,13 @@ def _modal_for(path: str, bending: int | None, torsion: int | None) -> ModalMode
 
 
 def cmd_modes(args: argparse.Namespace) -> int:
+    from avc_mj.config.aircraft import is_aircraft_file
     from avc_mj.config.slewing import is_slewing_file
 
+    if is_aircraft_file(args.wing):
+        from avc_mj.cli.aircraft import modes_main
+
+        return modes_main(args)
     if is_slewing_file(args.wing):
         from avc_mj.cli.slewing import modes_main
 
@@ -83,6 +88,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         default="clamped",
         help="slewing beam only: hub clamped (premaneuver eigenproblem) or free",
     )
+    p.add_argument("--rigid", action="store_true", help="aircraft only: rigid wings, same mass")
+    p.add_argument("--speed", type=float, default=None, help="aircraft only: flight speed, m/s")
     _add_mode_counts(p)
     p.set_defaults(func=cmd_modes)
 

@@ -133,6 +133,12 @@ class AircraftConfig:
         return replace(self, model=replace(self.model, **changes))
 
 
+def is_aircraft_file(path: str | Path) -> bool:
+    """True when a TOML file has the aircraft layout (``wing``, ``[payload]``, tails)."""
+    data = load_toml(path)
+    return isinstance(data.get("payload"), dict) and isinstance(data.get("horizontal_tail"), dict)
+
+
 def load_aircraft(path: str | Path) -> AircraftConfig:
     """Read and validate an aircraft file (its wing file relative to it)."""
     path = Path(path)
