@@ -159,4 +159,3 @@ def _intensities(value: ArrayLike, size: int, field_name: str) -> NDArray[np.flo
             field_name, np.asarray(value).tolist(), f"{size} finite values > 0 (or one scalar)"
         )
     return v
-

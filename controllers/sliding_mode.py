@@ -135,7 +135,7 @@ class SlidingModeSlew(SampledController):
         s = e_dot + self.slope * e
         d_hat = self.a_bias - self.a_c * float(np.sign(ref_rate))
         self.last_surface = s
-        v = (ref_acc - self.slope * e_dot + self.c_m * rate - d_hat - self.gain * self.switching(s))
+        v = ref_acc - self.slope * e_dot + self.c_m * rate - d_hat - self.gain * self.switching(s)
         return np.array([v / self.b_m])
 
     def _reset_state(self) -> None:

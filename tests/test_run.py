@@ -81,7 +81,7 @@ def test_divergence_is_reported_and_the_record_kept(tmp_path):
     assert "diverged at t =" in v["status_detail"] and "degree of freedom" in v["status_detail"]
     t_end = float(v["status_detail"].split("t = ")[1].split(" s")[0])
     rec = res.records[0]
-    assert 0 < len(rec.t_s) and rec.t_s[-1] <= t_end < sc.duration_s
+    assert 0 < len(rec.t_s) and rec.t_s[-1] <= t_end * (1 + 1e-5) < sc.duration_s
     assert np.all(np.isfinite(rec.signal("tip_w_m")))
 
 

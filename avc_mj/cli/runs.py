@@ -27,6 +27,7 @@ def cmd_run(args: argparse.Namespace) -> int:
             rerun=False if args.no_rerun else None,
             progress=not args.quiet,
             overwrite=getattr(args, "overwrite", False),
+            notify=lambda msg: print(f"avc-mj: warning: {msg}", file=sys.stderr),
         )
     print(format_table(result.summary))
     if result.out_dir != out:

@@ -24,16 +24,22 @@ from avc_mj.config.aero import AeroParams
 from avc_mj.controllers import signals as sig
 from avc_mj.core.errors import SimulationDiverged
 from avc_mj.core.record import Geometry, Record, record_signals
+from avc_mj.core.watch import LeftRange, ResponseWatch, WatchLimits
 from avc_mj.mj.aero_callback import AeroCallback, installed
 from avc_mj.mj.build import WingModel
 from avc_mj.physics.gusts import GustField, SpanwiseDistribution, TipForceHistory
 from avc_mj.physics.sections import WingSections
 
-_BAD = (
-    mujoco.mjtWarning.mjWARN_BADQACC,
-    mujoco.mjtWarning.mjWARN_BADQPOS,
-    mujoco.mjtWarning.mjWARN_BADQVEL,
-)
+
+def _warning_kinds() -> tuple[mujoco.mjtWarning, ...]:
+    """Every warning MuJoCo counts in ``MjData.warning`` (mjNWARNING is not exported)."""
+    empty = mujoco.MjData(mujoco.MjModel.from_xml_string("<mujoco/>"))
+    return tuple(mujoco.mjtWarning(i) for i in range(len(empty.warning)))
+
+
+#: Every MuJoCo warning ends a run as a failure (a NaN control, a reset after a bad
+#: acceleration...): MuJoCo itself carries on silently, zeroing or resetting what was bad.
+_BAD = _warning_kinds()
 
 
 @dataclass
@@ -51,12 +57,16 @@ class SimOptions:
     max_hinge_angle_rad : float
         A hinge angle beyond this is treated as divergence (the linear structural model is
         meaningless there). Default 1 rad.
+    watch : WatchLimits, optional
+        Range and growth tests on the recorded signals (:mod:`avc_mj.core.watch`): a run that
+        fails one ends as ``diverged`` with the time and the signal.
     """
 
     duration_s: float
     sample_period_s: float | None = None
     frame_period_s: float = 0.02
     max_hinge_angle_rad: float = 1.0
+    watch: WatchLimits | None = None
 
 
 class SensorMeasurement:
@@ -206,6 +216,7 @@ def simulate(
     next_control = 0.0
     volts = np.zeros(n_patch)
     warn0 = [d.warning[w].number for w in _BAD]
+    watcher = ResponseWatch(options.watch) if options.watch is not None else None
     report_every = max(1, n_steps // 100)
 
     def sample(t: float) -> None:
@@ -223,6 +234,11 @@ def simulate(
             values["voltage_v"] = volts.copy()
             values["sensor"] = y[s_idx]
         record.append(t, values)
+        if watcher is not None:
+            try:
+                watcher.update(t, values)
+            except LeftRange as exc:
+                raise SimulationDiverged(exc.time_s, exc.signal, exc.detail) from None
 
     def frame(t: float) -> None:
         pos, quat = frames(d)
@@ -276,7 +292,16 @@ def _check(wm: WingModel, d: mujoco.MjData, warn0: list[int], max_angle: float, 
     m = wm.model
     if bad:
         warn = next(w for w, n0 in zip(_BAD, warn0, strict=True) if d.warning[w].number != n0)
-        dof = int(d.warning[warn].lastinfo)
+        info = int(d.warning[warn].lastinfo)
+        if warn not in (
+            mujoco.mjtWarning.mjWARN_BADQACC,
+            mujoco.mjtWarning.mjWARN_BADQPOS,
+            mujoco.mjtWarning.mjWARN_BADQVEL,
+        ):
+            raise SimulationDiverged(
+                t_s, f"MuJoCo {mujoco.mjtWarning(warn).name}", f"MuJoCo warning, info {info}"
+            )
+        dof = info
         detail = f"MuJoCo {mujoco.mjtWarning(warn).name} (the model was reset)"
     else:
         dof = int(m.jnt_dofadr[_qpos_joint(m, int(hinges[np.argmax(angles)]))])

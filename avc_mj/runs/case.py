@@ -18,8 +18,9 @@ import numpy as np
 
 from avc_mj.analysis.metrics import dominant_mode, response_metrics, voltage_metrics
 from avc_mj.bridge.modal_filter import ModalMeasurement
-from avc_mj.core.errors import ArgumentError, AvcMjError
+from avc_mj.core.errors import ArgumentError, AvcMjError, ConfigError
 from avc_mj.core.record import Record
+from avc_mj.core.watch import WatchLimits
 from avc_mj.mj.aero_callback import AeroCallback
 from avc_mj.mj.build import build_wing
 from avc_mj.mj.sim import SimOptions, simulate
@@ -70,7 +71,12 @@ class CaseResult:
     metrics: dict[str, Any]
 
 
-def run_case(case: Case, *, progress: Callable[[float], None] | None = None) -> CaseResult:
+def run_case(
+    case: Case,
+    *,
+    progress: Callable[[float], None] | None = None,
+    notify: Callable[[str], None] | None = None,
+) -> CaseResult:
     """Simulate one case in MuJoCo and compute its metrics (no printing, no files).
 
     Parameters
@@ -79,6 +85,9 @@ def run_case(case: Case, *, progress: Callable[[float], None] | None = None) -> 
         What to run.
     progress : callable, optional
         Called with the fraction done (the orchestration may draw a bar).
+    notify : callable, optional
+        Called with each warning found before the simulation starts (e.g. the linear model
+        is unstable at the run's speed); the warnings are also in the metrics.
     """
     scenario, variant = case.scenario, case.spec
     gust = build_gust(scenario, case.seed)
@@ -97,10 +106,20 @@ def run_case(case: Case, *, progress: Callable[[float], None] | None = None) -> 
         file=str(scenario.source),
         field=f"variants[{variant.name}]",
     )
+    _check_excitation(scenario, gust, wm.model.opt.timestep)
+    t_free = _free_decay_start(scenario, gust)
+    check_plant = plant
+    if aero is not None and not scenario.design_with_aero:
+        check_plant = aeroelastic_state_space(design, aero, scenario.spanwise)
+    watch, warnings = watch_limits(scenario, wing.span_m, check_plant, t_free)
+    for w in warnings:
+        if notify is not None:
+            notify(f"variant '{variant.name}': {w}")
     options = SimOptions(
         scenario.duration_s,
         sample_period_s=scenario.sample_period_s,
         frame_period_s=scenario.frame_period_s,
+        watch=watch,
     )
     qpos0 = None
     if aero is not None and scenario.start_from_trim:
@@ -125,7 +144,8 @@ def run_case(case: Case, *, progress: Callable[[float], None] | None = None) -> 
         clipped_calls=getattr(getattr(controller, "last_clip", None), "clipped_calls", 0),
         v_max_v=float(np.max(design.v_max_v)) if design.n_patches else 0.0,
     )
-    metrics = variant_metrics(rec, design, scenario, _free_decay_start(scenario, gust))
+    metrics = variant_metrics(rec, design, scenario, t_free)
+    metrics["warnings"] = warnings
     metrics["linear_eigenvalues"] = {
         k: [eigenvalue_entry(z) for z in v]
         for k, v in linear_eigenvalues(controller, plant).items()
@@ -241,3 +261,84 @@ def eigenvalue_entry(z: complex) -> dict[str, float]:
         "omega_rad_s": float(omega),
         "damping_ratio": float(-z.real / omega) if omega > 0 else float("nan"),
     }
+
+
+#: A discrete gust or a held tip load must last at least this many time steps, or the
+#: simulation may step over it (a 8 ms gust against a 10 ms step gives no response at all).
+MIN_STEPS_PER_EXCITATION = 10
+
+#: Window of the growth test in periods of the least stable mode of the linear model.
+GROWTH_WINDOW_PERIODS = 2.0
+
+#: Peaks below this fraction of a signal's range are not judged for growth (rest noise).
+GROWTH_FLOOR_FRACTION = 0.01
+
+
+def _check_excitation(scenario: Scenario, gust: object | None, dt_s: float) -> None:
+    need = MIN_STEPS_PER_EXCITATION * dt_s
+    duration = getattr(gust, "duration_s", None)
+    if isinstance(duration, float) and scenario.gust.get("type") != "dryden_vertical":
+        if duration < need:
+            key = "gradient_m" if "gradient_m" in scenario.gust else "type"
+            raise ConfigError(
+                str(scenario.source),
+                f"gust.{key}",
+                scenario.gust.get(key),
+                f"a gust lasting at least {MIN_STEPS_PER_EXCITATION} time steps "
+                f"({duration:.3g} s < {need:.3g} s at dt = {dt_s:.3g} s; lengthen the gust "
+                "or set a smaller [model] timestep_s)",
+            )
+    load = scenario.load
+    if load is not None and 0.0 < load.hold_s + load.ramp_s < need:
+        raise ConfigError(
+            str(scenario.source),
+            "load.hold_s",
+            load.hold_s,
+            f"a load held for at least {MIN_STEPS_PER_EXCITATION} time steps ({need:.3g} s at "
+            f"dt = {dt_s:.3g} s; or set a smaller [model] timestep_s)",
+        )
+
+
+def watch_limits(
+    scenario: Scenario, span_m: float, plant: Any, free_decay_start_s: float
+) -> tuple[WatchLimits, list[str]]:
+    """The range and growth tests of a run, and warnings about its linear model.
+
+    The window of the growth test is :data:`GROWTH_WINDOW_PERIODS` periods of the linear
+    model's least stable mode (its eigenvalue of largest real part) at the run's speed.
+    """
+    w = scenario.watch
+    lim_w = w.max_tip_deflection_span_fraction * span_m
+    lim_th = math.radians(w.max_tip_twist_deg)
+    lam = np.linalg.eigvals(np.asarray(plant.A))
+    crit = lam[int(np.argmax(lam.real))] if lam.size else 0j
+    warnings = []
+    if lam.size and crit.real > 0.0:
+        warnings.append(
+            f"the linear model is unstable at this flight condition (max Re λ = "
+            f"{crit.real:+.4g} 1/s at {abs(crit.imag):.4g} rad/s: flutter or divergence); "
+            "the run stops when the response grows or leaves its range"
+        )
+    window = GROWTH_WINDOW_PERIODS * 2.0 * math.pi / abs(crit) if abs(crit) > 0 else None
+    start = free_decay_start_s
+    if scenario.gust is not None and scenario.gust.get("type") == "dryden_vertical":
+        # a stationary random response rises and falls by itself: judge growth only when
+        # the linear model says it can grow, after the response has built up
+        stable = not (lam.size and crit.real > 0.0)
+        window = None if stable else window
+        start = 3.0 * window if window else 0.0
+    limits = WatchLimits(
+        bounds={
+            "tip_w_m": (lim_w, f"{w.max_tip_deflection_span_fraction:g} of the span"),
+            "tip_theta_rad": (lim_th, "the small-angle range of the strip aerodynamics"),
+        },
+        growth_window_s=window,
+        growth_factor=w.growth_factor,
+        growth_windows=w.growth_windows,
+        growth_floor={
+            "tip_w_m": GROWTH_FLOOR_FRACTION * lim_w,
+            "tip_theta_rad": GROWTH_FLOOR_FRACTION * lim_th,
+        },
+        start_s=start,
+    )
+    return limits, warnings

@@ -58,6 +58,18 @@ class Variant:
 
 
 @dataclass(frozen=True)
+class WatchSettings:
+    """``[model]`` limits of a run's model (docs/scenario_file.md, "When a run stops"): tip
+    deflection against the span, tip twist against the small-angle range of the strip
+    aerodynamics, and the growth test (peak ratio per window, consecutive windows)."""
+
+    max_tip_deflection_span_fraction: float = 0.5
+    max_tip_twist_deg: float = 20.0
+    growth_factor: float = 2.0
+    growth_windows: int = 4
+
+
+@dataclass(frozen=True)
 class Scenario:
     name: str
     description: str
@@ -86,6 +98,7 @@ class Scenario:
     #: Seeded measurement noise added to the *recorded* sensor, tip deflection and twist
     #: signals (what the controller saw is not changed), for identification studies.
     sensor_noise_snr_db: float | None = None
+    watch: WatchSettings = field(default_factory=lambda: WatchSettings())
     #: The wing file's parsed content and the texts of both files, read once at load time:
     #: every variant and case is built from these, so editing a file during a run changes
     #: nothing, and a run folder can embed exactly what ran.
@@ -144,6 +157,14 @@ def load_scenario(path: str | Path) -> Scenario:
         else None
     )
     timestep = mt.get_float("timestep_s", None, min=0.0, min_exclusive=True, allow_none=True)
+    watch = WatchSettings(
+        max_tip_deflection_span_fraction=mt.get_float(
+            "max_tip_deflection_span_fraction", 0.5, min=0.0, min_exclusive=True, max=10.0
+        ),
+        max_tip_twist_deg=mt.get_float("max_tip_twist_deg", 20.0, min=0.0, min_exclusive=True),
+        growth_factor=mt.get_float("growth_factor", 2.0, min=1.0, min_exclusive=True),
+        growth_windows=mt.get_int("growth_windows", 4, min=1, max=100),
+    )
     mt.finish()
     ft = top.get_table("flight") or Table({}, str(path), "flight")
     aero = ft.get_bool("aero", False)
@@ -220,6 +241,7 @@ def load_scenario(path: str | Path) -> Scenario:
         rerun=rerun,
         plots=plots,
         sensor_noise_snr_db=noise_db,
+        watch=watch,
         variants=variants,
         wing_data=wing_data,
         scenario_text=scenario_text,

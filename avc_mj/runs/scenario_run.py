@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import sys
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -80,6 +81,7 @@ def run_scenario(
     rerun: bool | None = None,
     progress: bool = True,
     overwrite: bool = False,
+    notify: Callable[[str], None] | None = None,
 ) -> RunResult:
     """Run every variant (one :func:`~avc_mj.runs.case.run_case` each), then write the
     outputs (also after a divergence or Ctrl-C) as one folder.
@@ -95,7 +97,7 @@ def run_scenario(
     try:
         for variant in scenario.variants:
             case = Case(scenario, variant.name, seed)
-            done = run_case(case, progress=_Progress(variant.name, progress))
+            done = run_case(case, progress=_Progress(variant.name, progress), notify=notify)
             result.records.append(done.record)
             metrics[variant.name] = done.metrics
             if done.record.status == "interrupted":
