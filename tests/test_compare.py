@@ -284,3 +284,38 @@ def test_cli_json_and_exit_code():
     assert data["pass"] is True and code == 0
     assert data["response_nrmse"] == {}
     assert max(abs(m["error_pct"]) for m in data["modes"]) < 1.0
+
+
+UNDAMPED_HALE = {
+    "name": "hale_undamped",
+    "structure": {
+        "span_m": 16.0,
+        "chord_m": 1.0,
+        "thickness_m": 0.04,
+        "ei_flap_nm2": 2.0e4,
+        "gj_nm2": 1.0e4,
+        "mass_per_length_kg_m": 0.75,
+        "torsional_inertia_kg_m": 0.1,
+        "elastic_axis_chord": 0.5,
+        "cg_chord": 0.5,
+        "damping_ratio": 0.0,
+    },
+}
+
+
+@pytest.mark.parametrize("which", ["goland", "undamped_hale"])
+def test_compare_passes_on_goland_and_an_undamped_hale_wing_at_32_segments(which) -> None:
+    """Issue 16 items 11-12: the Goland wing (its mode 9 near 978 rad/s, far above the
+    band a flutter analysis uses, is no longer compared; pairing is one-to-one) and an
+    undamped uniform HALE wing (its twist judged over 5 torsion periods, not 75)."""
+    from avc_mj.config.wing import wing_from_dict
+
+    wing = (
+        load_wing(WINGS / "goland_wing.toml")
+        if which == "goland"
+        else wing_from_dict(UNDAMPED_HALE)
+    )
+    result = compare(wing, CompareOptions(segments=32, items=("modes", "static", "response")))
+    assert result.failures == [], result.failures
+    assert all(abs(p.error_pct) < 0.5 for p in result.modes)
+    assert max(result.response_nrmse.values()) < 0.03

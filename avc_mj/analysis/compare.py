@@ -40,6 +40,7 @@ from typing import Any
 
 import mujoco
 import numpy as np
+import scipy.optimize
 
 from avc_mj.bridge.projection import hinge_matrix, mac
 from avc_mj.config.wing import WingConfig, load_wing
@@ -118,6 +119,9 @@ class CompareOptions:
         truncation).
     compared_bending, compared_torsion : int
         How many bending-dominant and torsion-dominant modes are compared.
+    mode_band_factor : float
+        Only modes up to this factor times the higher of the first bending and first
+        torsion frequencies are compared (:func:`select_modes`).
     deflection_fraction : float
         Response load: the tip force gives a static tip deflection of this fraction of the
         span (small, so that the MuJoCo chain stays in its linear range).
@@ -142,6 +146,7 @@ class CompareOptions:
     fine_torsion_modes: int = 200
     compared_bending: int = 3
     compared_torsion: int = 2
+    mode_band_factor: float = 5.0
     deflection_fraction: float = 1e-3
     twist_rad: float = 1e-3
     hold_periods: float = 0.5
@@ -285,11 +290,26 @@ def bending_energy_fraction(modal: ModalModel, vector: np.ndarray) -> float:
     return float(eb / (eb + et)) if eb + et > 0.0 else 0.0
 
 
-def select_modes(modal: ModalModel, n_bending: int, n_torsion: int) -> list[int]:
-    """0-based indices (ascending ω) of the first bending- and torsion-dominant modes."""
+def select_modes(
+    modal: ModalModel, n_bending: int, n_torsion: int, band_factor: float = math.inf
+) -> list[int]:
+    """0-based indices (ascending ω) of the first bending- and torsion-dominant modes.
+
+    The modes a user cares about: the first ``n_bending`` bending-dominant and
+    ``n_torsion`` torsion-dominant modes, among those at most ``band_factor`` times the
+    higher of the first bending and first torsion frequencies (a flutter or gust analysis
+    lives there; far above it a chain of N segments is not meant to resolve the modes).
+    """
     bend: list[int] = []
     tors: list[int] = []
+    firsts = {}
+    for m in modal.modes:
+        dominant = bending_energy_fraction(modal, m.vector) >= BENDING_DOMINANT_FRACTION
+        firsts.setdefault(dominant, m.omega_rad_s)
+    cutoff = band_factor * max(firsts.values()) if firsts else math.inf
     for k, m in enumerate(modal.modes):
+        if m.omega_rad_s > cutoff:
+            break
         if bending_energy_fraction(modal, m.vector) >= BENDING_DOMINANT_FRACTION:
             if len(bend) < n_bending:
                 bend.append(k)
@@ -331,9 +351,12 @@ def pair_modes(wm: WingModel, modal: ModalModel, selected: list[int]) -> list[Mo
     n_cand = min(nv, 2 * (max(selected) + 1) + 2)
     q = project_on_natural_modes(wm, modal, vec[:, :n_cand], min(modal.n, nv // 2))
     macs = mac(q, np.column_stack([modal.modes[k].vector for k in selected]), modal.M)
+    # one-to-one pairing of largest total MAC (no two modal modes on one MuJoCo mode)
+    rows, cols = scipy.optimize.linear_sum_assignment(-macs)
+    match = dict(zip(cols.tolist(), rows.tolist(), strict=True))
     pairs = []
     for col, k in enumerate(selected):
-        i = int(np.argmax(macs[:, col]))
+        i = match[col]
         ref = modal.modes[k]
         pairs.append(
             ModePair(
@@ -543,10 +566,19 @@ def compare_response(
         raise ArgumentError("dt_s", dt_s, f"a step the MuJoCo run survives ({rec.status})")
     ref = simulate_state_space(modal.state_space(), duration, dt_s, tip_load=load)
     n = min(len(rec.t_s), len(ref.t_s))
+    # each signal is judged over `response_periods` periods of its own first mode after the
+    # release: a long window of a fast, undamped mode would judge the window, not the models
+    # (a 0.01 % frequency difference accumulates phase over 75 torsion cycles)
+    windows = {"tip_w": n, "tip_theta": n}
+    torsion = [m for m in modal.modes if bending_energy_fraction(modal, m.vector) < 0.5]
+    if torsion:
+        t_end = load.hold_s + options.response_periods * 2.0 * math.pi / torsion[0].omega_rad_s
+        windows["tip_theta"] = min(n, int(np.searchsorted(ref.t_s[:n], t_end)) + 1)
     out = {}
     for key, sig in (("tip_w", "tip_w_m"), ("tip_theta", "tip_theta_rad")):
-        y_ref = ref.signal(sig)[:n]
-        out[key] = nrmse(rec.signal(sig)[:n], y_ref) if np.ptp(y_ref) > 0.0 else math.nan
+        k = windows[key]
+        y_ref = ref.signal(sig)[:k]
+        out[key] = nrmse(rec.signal(sig)[:k], y_ref) if np.ptp(y_ref) > 0.0 else math.nan
     info = {
         "integrator": integrator_name(m),
         "dt_s": dt_s,
@@ -558,6 +590,7 @@ def compare_response(
         "torque_nm": load.torque_nm,
         "hold_s": load.hold_s,
         "first_period_s": period,
+        "samples_judged": windows,
     }
     return out, info
 
@@ -596,8 +629,11 @@ def compare(wing: WingConfig, options: CompareOptions | None = None) -> Comparis
     result = Comparison(wing.name, n_seg, o, tol)
     fail = result.failures
 
-    result.modes = pair_modes(wm, ref, select_modes(ref, o.compared_bending, o.compared_torsion))
-    fine_sel = select_modes(fine, o.compared_bending, o.compared_torsion)
+    band = o.mode_band_factor
+    result.modes = pair_modes(
+        wm, ref, select_modes(ref, o.compared_bending, o.compared_torsion, band)
+    )
+    fine_sel = select_modes(fine, o.compared_bending, o.compared_torsion, band)
     for p, k in zip(result.modes, fine_sel, strict=True):
         p.modal_fine_omega_rad_s = fine.modes[k].omega_rad_s
         p.modal_truncation_pct = 100.0 * (p.modal_omega_rad_s / p.modal_fine_omega_rad_s - 1.0)
