@@ -213,6 +213,12 @@ class SampledController(ABC):
         Per-patch voltage limits (V).
     """
 
+    def state_feedback(self, n_states: int) -> NDArray[np.float64] | None:
+        """The static gain ``F`` of ``V = -F x`` on the plant state in the ``[q; qdot;
+        extra]`` order of :func:`parse_modal_plant`; None for a dynamic law (a filter or an
+        estimator in the loop). See :func:`avc_mj.controllers.closed_loop.closed_loop`."""
+        return None
+
     def __init__(self, period_s: float, v_max_v: ArrayLike) -> None:
         self.period_s = as_period(period_s)
         self.v_max_v = as_voltage_limits(v_max_v)

@@ -42,6 +42,11 @@ class Sum(SampledController):
         self.members = list(members)
         super().__init__(period, limits)
 
+    def state_feedback(self, n_states: int) -> NDArray[np.float64] | None:
+        """The sum of the members' static gains (None if any member is dynamic)."""
+        parts = [c.state_feedback(n_states) for c in self.members]
+        return None if any(p is None for p in parts) else np.sum(parts, axis=0)
+
     def _reset_state(self) -> None:
         for c in getattr(self, "members", []):
             c.reset()

@@ -272,6 +272,13 @@ class LQR(SampledController):
         ctrl.sampled_spectral_radius = rho
         return ctrl
 
+    def state_feedback(self, n_states: int) -> NDArray[np.float64] | None:
+        """``K`` when the state comes from measurements (None with a Kalman filter in the
+        loop: then the closed loop has the estimator's states too)."""
+        if self.kalman is not None or self.K.shape[1] != n_states:
+            return None
+        return self.K
+
     def _reset_state(self) -> None:
         self._u_prev = np.zeros(self.K.shape[0])
         if self.kalman is not None:

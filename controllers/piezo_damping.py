@@ -245,6 +245,11 @@ class PiezoDamping(SampledController):
         ctrl._check_sampled(parts.A, parts.B_v)
         return ctrl
 
+    def state_feedback(self, n_states: int) -> NDArray[np.float64] | None:
+        """The gain on ``[q; qdot; extra]`` when the law feeds back modal rates (else None:
+        a sensor-rate law acts through the sensor outputs, see :meth:`_command`)."""
+        return self._state_feedback(n_states) if self.rate_source == "qdot" else None
+
     def _state_feedback(self, n_states: int) -> NDArray[np.float64]:
         """The gain as state feedback on ``[q; qdot; extra]`` (zero on q and extra states)."""
         n = self.eu.shape[0]

@@ -2,12 +2,12 @@
 
 import numpy as np
 import pytest
-from avc_mj.controllers import LQR, KalmanNoise, LQRWeights, PiezoDamping
 from conftest import WINGS
 
 from avc_mj.bridge.modal_filter import ModalMeasurement
 from avc_mj.bridge.projection import hinge_matrix
 from avc_mj.config.wing import load_wing
+from avc_mj.controllers import LQR, KalmanNoise, LQRWeights, PiezoDamping
 from avc_mj.mj.build import build_wing
 from avc_mj.mj.integrator import stiffness_and_mass
 from avc_mj.mj.sim import SimOptions, simulate

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import itertools
 
-import avc_mj.controllers as ctl
 import control
 import numpy as np
 import pytest
@@ -19,6 +18,8 @@ import scipy.signal
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
+
+import avc_mj.controllers as ctl
 
 OMEGA = np.array([3.0, 10.0, 20.0, 60.0])
 ZETA_REF = 0.01
@@ -473,6 +474,7 @@ def test_rate_feedback_is_passive_and_adds_damping():
     loop damping D + g Eu diag(1/g_k) Euᵀ ⪰ D: every eigenvalue stays in the left half-plane
     and the damping grows with g (checked on a 4-mode, 3-patch plant)."""
     import scipy.linalg
+
     from avc_mj.controllers.rate_feedback import RateFeedback
 
     rng = np.random.default_rng(5)

@@ -292,7 +292,6 @@ def _ppf_reference_eigs(scenario: Path) -> np.ndarray:
     """Sampled closed loop of the run's PPF controller (designed on 2 + 2 modes, as in the
     run) on a 10 + 10-mode plant: the converged linear model of the PPF record."""
     from avc_mj.controllers.base import parse_modal_plant, zoh
-
     from avc_mj.modal.model import ModalModel
     from avc_mj.runs.control_setup import make_controller
     from avc_mj.runs.scenario import load_scenario

@@ -8,9 +8,9 @@ from dataclasses import replace
 import control
 import numpy as np
 import pytest
+
 from avc_mj.controllers.modal_ppf import SlewVibrationControl, scale_to_limits
 from avc_mj.controllers.sliding_mode import SlewPath, SlidingModeSlew
-
 from avc_mj.core.files import load_records_npz
 from avc_mj.modal.slewing import SlewingModalModel
 from avc_mj.results.rerun_log import read_scalar_series, series_entity

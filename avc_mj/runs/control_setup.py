@@ -103,20 +103,6 @@ def _ppf(settings: ControllerSettings, design: ModalModel, plant: control.StateS
     return PPF.design(plant, gains=gains, **common)
 
 
-def state_feedback_gain(controller: object, n_states: int) -> np.ndarray | None:
-    """The (np, nx) gain ``V = −F x`` of a static state-feedback law on the plant state in
-    the ``[q; qdot; extra]`` order of :func:`parse_modal_plant` (LQR on the full or
-    modal-filter state, piezo damping, their sum); None for dynamic laws (PPF, Kalman)."""
-    if isinstance(controller, Sum):
-        parts = [state_feedback_gain(c, n_states) for c in controller.members]
-        return None if any(p is None for p in parts) else np.sum(parts, axis=0)
-    if isinstance(controller, PiezoDamping) and controller.rate_source == "qdot":
-        return controller._state_feedback(n_states)
-    if isinstance(controller, LQR) and controller.estimator != "kalman":
-        return np.asarray(controller.K)
-    return None
-
-
 def linear_eigenvalues(controller: object, plant: control.StateSpace) -> dict[str, list]:
     """Open- and closed-loop eigenvalues of the design model (continuous, no saturation,
     no sampling): the analogue of thesis Table 4.3."""
@@ -128,7 +114,7 @@ def linear_eigenvalues(controller: object, plant: control.StateSpace) -> dict[st
     if isinstance(controller, PPF):
         out["closed_loop"] = _sorted(controller.closed_loop_eigs)
         return out
-    F = state_feedback_gain(controller, parts.n_states)
+    F = controller.state_feedback(parts.n_states)
     if F is None:
         return out
     out["closed_loop"] = _sorted(np.linalg.eigvals(A - parts.B_v @ F))
