@@ -114,7 +114,8 @@ def linear_eigenvalues(controller: object, plant: control.StateSpace) -> dict[st
     if isinstance(controller, PPF):
         out["closed_loop"] = _sorted(controller.closed_loop_eigs)
         return out
-    F = controller.state_feedback(parts.n_states)
+    gain_of = getattr(controller, "state_feedback", None)  # any callable with period_s may run
+    F = gain_of(parts.n_states) if gain_of is not None else None
     if F is None:
         return out
     out["closed_loop"] = _sorted(np.linalg.eigvals(A - parts.B_v @ F))
