@@ -31,9 +31,8 @@ def main(path: str | None = None) -> dict[str, list[float]]:
     print(f"{wing.name}: first natural frequencies (|eigenvalue|, rad/s)")
     for a, b in zip(out["modal_rad_s"], out["mujoco_rad_s"], strict=True):
         print(f"  modal {a:10.4f}   MuJoCo {b:10.4f}   difference {100 * (b / a - 1):+.3f} %")
-    print(
-        f"inputs: {list(modal_ss.input_labels)[:3]} ... outputs: {list(modal_ss.output_labels)[:4]}"
-    )
+    inputs, outputs = list(modal_ss.input_labels), list(modal_ss.output_labels)
+    print(f"inputs: {inputs[:3]} ... outputs: {outputs[:4]} ...")
     return out
 
 
