@@ -14,6 +14,9 @@ from avc_mj.config.tomlcheck import Table
 from avc_mj.core.errors import ArgumentError, ConfigError
 
 _AERO_FILE = "<aero>"
+#: ``[aero] theory``: quasi-steady strip theory (thesis Eq. 3.13, C(k) = 1) or unsteady strip
+#: theory (Wagner lag, Küssner gust penetration, apparent mass; docs/aerodynamics.md).
+THEORIES = ("quasi_steady", "unsteady")
 FloatArray = NDArray[np.float64]
 
 
@@ -114,6 +117,14 @@ class AeroParams:
         Default True. Without them quasi-steady strip theory has negative torsional
         aerodynamic damping at every speed once the elastic axis lies aft of the quarter
         chord (docs/aerodynamics.md).
+    theory : {"quasi_steady", "unsteady"}
+        Strip model (:data:`THEORIES`). Default "quasi_steady" (the thesis's model).
+        "unsteady": R.T. Jones's two-state Wagner lag of the circulatory lift, Küssner
+        gust-penetration states and the apparent mass (docs/aerodynamics.md).
+    apparent_mass : bool
+        With ``theory = "unsteady"``: add the non-circulatory acceleration terms (the air's
+        apparent mass pi rho b^2 at mid-chord and pitch inertia pi rho b^4 / 8). Default
+        True (Theodorsen's theory); ignored by the quasi-steady theory.
     """
 
     rho_kg_m3: float
@@ -128,6 +139,8 @@ class AeroParams:
     pitch_rate_point_chord: float = 0.75
     aileron: AileronParams | None = None
     noncirculatory_rate_terms: bool = True
+    theory: str = "quasi_steady"
+    apparent_mass: bool = True
 
     def __post_init__(self) -> None:
         for name in (
@@ -147,6 +160,8 @@ class AeroParams:
             raise ConfigError(_AERO_FILE, "rho_kg_m3", self.rho_kg_m3, "> 0")
         if self.speed_m_s < 0.0:
             raise ConfigError(_AERO_FILE, "speed_m_s", self.speed_m_s, ">= 0")
+        if self.theory not in THEORIES:
+            raise ConfigError(_AERO_FILE, "theory", self.theory, f"one of {THEORIES}")
         if self.aileron is not None and not isinstance(self.aileron, AileronParams):
             raise ConfigError(_AERO_FILE, "aileron", self.aileron, "an AileronParams or None")
 
@@ -155,10 +170,20 @@ class AeroParams:
         """Dynamic pressure ``q = rho V^2 / 2`` in Pa."""
         return 0.5 * self.rho_kg_m3 * self.speed_m_s**2
 
+    @property
+    def unsteady(self) -> bool:
+        """True for ``theory = "unsteady"``."""
+        return self.theory == "unsteady"
+
 
 def read_aero_table(t: Table, span_m: float) -> AeroParams:
     """Validate ``[aero]`` (fixed keys: rho_kg_m3, speed_m_s, lift_slope_per_rad,
-    aero_center_chord) and build the strip-theory parameters."""
+    aero_center_chord) and build the strip-theory parameters.
+
+    ``span_m`` is the half-span in m (an object with a ``span_m`` attribute, such as the
+    wing's structure, is accepted too).
+    """
+    span_m = float(getattr(span_m, "span_m", span_m))
     rho = t.get_positive("rho_kg_m3")
     speed = t.get_float("speed_m_s", min=0.0)
     slope = t.get_positive("lift_slope_per_rad")
@@ -170,6 +195,8 @@ def read_aero_table(t: Table, span_m: float) -> AeroParams:
     cm0 = t.get_float("cm0_ac", 0.0)
     rate_point = t.get_float("pitch_rate_point_chord", 0.75, min=0.0, max=1.0)
     noncirc = t.get_bool("noncirculatory_rate_terms", True)
+    theory = t.get_str("theory", "quasi_steady", choices=THEORIES)
+    apparent = t.get_bool("apparent_mass", True)
     ail_t = t.get_table("aileron")
     aileron = None
     if ail_t is not None:
@@ -195,4 +222,6 @@ def read_aero_table(t: Table, span_m: float) -> AeroParams:
         pitch_rate_point_chord=rate_point,
         aileron=aileron,
         noncirculatory_rate_terms=noncirc,
+        theory=theory,
+        apparent_mass=apparent,
     )

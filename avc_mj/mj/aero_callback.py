@@ -5,9 +5,10 @@ physics step the callback reads, for each strip, the twist θ (elevation of the 
 axis), the twist rate θ̇ (body angular velocity about its span axis), the plunge rate ẇ (world
 z velocity of the strip's elastic-axis point) and the gust w_g(t)·f(s); evaluates the strip
 loads; and adds their generalized forces to ``qfrc_passive``. The loads are the affine map of
-:mod:`avc_mj.physics.aero` (quasi-steady strip theory is affine in θ, θ̇, ẇ, w_g): its coefficients
-are taken from :func:`avc_mj.physics.aero.strip_loads_linear` and :func:`avc_mj.physics.aero.strip_loads_steady`
-at the strips' chord and elastic axis, so no aerodynamic formula is written here.
+:mod:`avc_mj.physics.aero` (quasi-steady strip theory is affine in θ, θ̇, ẇ, w_g): its
+coefficients are taken from :func:`avc_mj.physics.aero.strip_loads_linear` and
+:func:`avc_mj.physics.aero.strip_loads_steady` at the strips' chord and elastic axis, so no
+aerodynamic formula is written here.
 
 Generalized forces: for a hinge chain the Jacobian transpose of a force F at p and a couple τ
 on body b is, on a hinge with world axis a through anchor x that carries b,

@@ -1,7 +1,7 @@
 """Aerodynamic matrices of the modal model, projected from :mod:`avc_mj.physics.aero`.
 
-The strip derivatives come from :func:`avc_mj.physics.aero.strip_loads_linear` (the very function the
-MuJoCo callback evaluates), sampled at the modal model's quadrature stations, and are
+The strip derivatives come from :func:`avc_mj.physics.aero.strip_loads_linear` (the very
+function the MuJoCo callback evaluates), sampled at the modal model's quadrature stations, and are
 projected on the shapes: with L = L_θ θ + L_θ̇ θ̇ + L_ẇ ẇ + L_g w_g + L₀ (and M likewise),
 
     F_K = [[0, ∫φ L_θ ψᵀ], [0, ∫ψ M_θ ψᵀ]]
@@ -79,8 +79,11 @@ def aeroelastic_state_space(
 
     Inputs: ``V[k]``, ``F_tip``, ``T_tip``, ``w_gust``; states and outputs as
     :meth:`ModalModel.state_space`. The steady load f₀ is not an input: it sets the trim
-    deflection, see :func:`trim_deflection`.
+    deflection, see :func:`trim_deflection`. With ``params.theory = "unsteady"`` this is
+    :func:`unsteady_state_space` (more states: the lag and gust states).
     """
+    if params.unsteady:
+        return unsteady_state_space(model, params, spanwise, name)
     aero = modal_aero(model, params, spanwise)
     base = model.state_space(aero.k_aero, aero.d_aero, name=name)
     n = model.n
@@ -103,3 +106,202 @@ def trim_deflection(model: ModalModel, params: AeroParams) -> np.ndarray:
     """Static modal coordinates under the steady aerodynamic load: (K + K_aero) q₀ = f₀."""
     aero = modal_aero(model, params)
     return np.linalg.solve(model.K + aero.k_aero, aero.steady_force)
+
+
+# ---------------------------------------------------------------------------------------
+# unsteady strip theory (theory = "unsteady"): the augmented state space
+# ---------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class CirculatoryParts:
+    """Per-station pieces of the circulatory load, to weight by C(k) station by station.
+
+    With ``left`` (n, n_st) = w_k [φ(s_k) lc_k; ψ(s_k) arm_k lc_k] and the downwash maps
+    ``q_of_q``, ``q_of_qdot`` (n_st, n) (Q(s_k) = q_of_q q + q_of_qdot q̇), the
+    quasi-steady (C = 1) circulatory force is ``left (q_of_q q + q_of_qdot q̇)`` and a
+    station weight c gives ``left diag(c) (...)`` (:meth:`matrices`).
+    """
+
+    left: np.ndarray
+    q_of_q: np.ndarray
+    q_of_qdot: np.ndarray
+    semichord_m: np.ndarray
+    rate_per_s: np.ndarray
+
+    def matrices(self, weight: complex | np.ndarray = 1.0) -> tuple[np.ndarray, np.ndarray]:
+        """(F_Kc, F_Dc) with the station weights ``weight`` (e.g. C(ω b_k / V))."""
+        lw = self.left * np.broadcast_to(weight, self.semichord_m.shape)
+        return lw @ self.q_of_q, lw @ self.q_of_qdot
+
+
+@dataclass(frozen=True)
+class UnsteadyModalAero:
+    """Generalized matrices of the unsteady strip model (signs: forces on the structure).
+
+    ``M q̈ + D q̇ + K q = F_c + d_nc q̇ − m_added q̈ + gust...`` with the circulatory force
+    F_c from :attr:`circulatory` (C = 1: ``k_circ q + d_circ q̇``).
+    """
+
+    m_added: np.ndarray
+    k_circ: np.ndarray
+    d_circ: np.ndarray
+    d_nc: np.ndarray
+    circulatory: CirculatoryParts
+    strips: object  # the UnsteadyStripModel at the quadrature stations
+
+
+def unsteady_modal_aero(model: ModalModel, params: AeroParams) -> UnsteadyModalAero:
+    """Project the unsteady strip model on the shapes (quadrature of the modal model)."""
+    from avc_mj.physics.unsteady import unsteady_model
+
+    s, w = model.quad.s_m, model.quad.weight_m
+    props = model.section_arrays(s)
+    strips = unsteady_model(params, props["chord_m"], props["elastic_axis_chord"])
+    phi, psi = model.bending_shapes(s), model.torsion_shapes(s)
+    nb = model.nb
+    w_map, t_map = model.displacement_maps(s)
+    lc = strips.lift_per_downwash
+    left = np.vstack([phi * (w * lc), psi * (w * lc * strips.moment_arm_m)])
+    q_of_q = strips.downwash_per_twist[:, None] * t_map
+    q_of_qdot = (
+        strips.downwash_per_plunge_rate[:, None] * w_map
+        + strips.downwash_per_twist_rate[:, None] * t_map
+    )
+    circ = CirculatoryParts(left, q_of_q, q_of_qdot, strips.semichord_m, strips.rate_per_s)
+    k_circ, d_circ = circ.matrices()
+    n = model.n
+    d_nc = np.zeros((n, n))
+    d_nc[:nb, nb:] = (phi * (w * strips.nc_lift_per_twist_rate)) @ psi.T
+    d_nc[nb:, nb:] = (psi * (w * strips.nc_moment_per_twist_rate)) @ psi.T
+    body = strips.added_body()
+    m_added = np.zeros((n, n))
+    m_added[:nb, :nb] = (phi * (w * body.mass_kg_m)) @ phi.T
+    m_added[:nb, nb:] = (phi * (w * body.mass_kg_m * body.offset_m)) @ psi.T
+    m_added[nb:, :nb] = m_added[:nb, nb:].T
+    m_added[nb:, nb:] = (psi * (w * body.inertia_about_ea_kg_m)) @ psi.T
+    return UnsteadyModalAero(m_added, k_circ, d_circ, d_nc, circ, strips)
+
+
+def _uniform(values: np.ndarray) -> bool:
+    return bool(np.all(values == values[0]))
+
+
+def unsteady_state_space(
+    model: ModalModel,
+    params: AeroParams,
+    spanwise: SpanwiseDistribution | None = None,
+    name: str | None = None,
+    lag_basis: str = "auto",
+) -> control.StateSpace:
+    """The augmented modal state space of the unsteady strip model, with named states.
+
+    States ``q[i]``, ``qdot[i]``, then the Wagner states ``x_w1[j]``, ``x_w2[j]`` and the
+    Küssner states ``x_g1[j]``, ``x_g2[j]``; inputs ``V[k]``, ``F_tip``, ``T_tip``,
+    ``w_gust`` (every input through (M + M_A)⁻¹); outputs as :meth:`ModalModel.state_space`::
+
+        (M + M_A) q̈ + (D − d_nc − A0 d_c) q̇ + (K − A0 k_c) q
+            = Σ_i A_i β_i E z_i + Σ_j B_j γ_j E_g ξ_j + B u
+        ż_i = r (G q + H q̇ − β_i z_i),     ξ̇_j = r_g (g w_g − γ_j ξ_j)
+
+    ``lag_basis``: "modes" (x(s) = φᵀ z_b + ψᵀ z_t, exact for a uniform chord and elastic
+    axis: one state per coordinate per lag term; gust: one state per Küssner term),
+    "stations" (one state per quadrature station per term: any planform), or "auto"
+    (modes when uniform).
+    """
+    aero = unsteady_modal_aero(model, params)
+    strips = aero.strips
+    circ = aero.circulatory
+    s = model.quad.s_m
+    props = model.section_arrays(s)
+    uniform = (
+        _uniform(props["chord_m"])
+        and _uniform(props["elastic_axis_chord"])
+        and _uniform(strips.downwash_per_twist_rate)
+    )
+    if lag_basis not in ("auto", "modes", "stations"):
+        from avc_mj.core.errors import ArgumentError
+
+        raise ArgumentError("lag_basis", lag_basis, "'auto', 'modes' or 'stations'")
+    if lag_basis == "modes" and not uniform:
+        from avc_mj.core.errors import ArgumentError
+
+        raise ArgumentError("lag_basis", lag_basis, "'stations' for a non-uniform planform")
+    use_modes = lag_basis == "modes" or (lag_basis == "auto" and uniform)
+    n, nb = model.n, model.nb
+    f = (spanwise or SpanwiseDistribution("uniform")).factor(s / model.span_m)
+    if use_modes:
+        w_map, t_map = model.displacement_maps(s)
+        basis = w_map + t_map  # (n_st, n): x(s_k) = basis[k] @ z
+        E = circ.left @ basis
+        G = np.zeros((n, n))
+        H = np.zeros((n, n))
+        G[nb:, nb:] = strips.downwash_per_twist[0] * np.eye(n - nb)
+        H[:nb, :nb] = strips.downwash_per_plunge_rate[0] * np.eye(nb)
+        H[nb:, nb:] = strips.downwash_per_twist_rate[0] * np.eye(n - nb)
+        rate = np.full(n, strips.rate_per_s[0])
+        E_g = (circ.left @ f)[:, None]
+        g_in = np.ones(1)
+        rate_g = np.full(1, strips.rate_per_s[0])
+        lag_tags = [str(j) for j in range(n)]
+        gust_tags = [""]
+    else:
+        E, G, H = circ.left, circ.q_of_q, circ.q_of_qdot
+        rate = strips.rate_per_s.copy()
+        E_g = circ.left
+        g_in = f
+        rate_g = strips.rate_per_s.copy()
+        lag_tags = [f"s{k}" for k in range(s.size)]
+        gust_tags = [f"[s{k}]" for k in range(s.size)]
+    nz, ng = E.shape[1], E_g.shape[1]
+    n_lag, n_gust = strips.n_lag, strips.n_gust
+    A0 = strips.direct_fraction
+    m_tot = model.M + aero.m_added
+    m_inv = np.linalg.inv(m_tot)
+    k_eff = model.K - A0 * aero.k_circ
+    d_eff = model.D - aero.d_nc - A0 * aero.d_circ
+    nx = 2 * n + n_lag * nz + n_gust * ng
+    A = np.zeros((nx, nx))
+    A[:n, n : 2 * n] = np.eye(n)
+    A[n : 2 * n, :n] = -m_inv @ k_eff
+    A[n : 2 * n, n : 2 * n] = -m_inv @ d_eff
+    col = 2 * n
+    for i in range(n_lag):
+        amp, beta = strips.lag_amplitude[i], strips.lag_rate[i]
+        sl = slice(col, col + nz)
+        A[n : 2 * n, sl] = m_inv @ (amp * beta * E)
+        A[sl, :n] = rate[:, None] * G
+        A[sl, n : 2 * n] = rate[:, None] * H
+        A[sl, sl] = -np.diag(rate * beta)
+        col += nz
+    gust_rows = []
+    for j in range(n_gust):
+        amp, gamma = strips.gust_amplitude[j], strips.gust_rate[j]
+        sl = slice(col, col + ng)
+        A[n : 2 * n, sl] = m_inv @ (amp * gamma * E_g)
+        A[sl, sl] = -np.diag(rate_g * gamma)
+        gust_rows.append(sl)
+        col += ng
+    b_struct = model.input_matrix()
+    B = np.zeros((nx, b_struct.shape[1] + 1))
+    B[n : 2 * n, :-1] = m_inv @ b_struct
+    for sl in gust_rows:
+        B[sl, -1] = rate_g * g_in
+    Cq = model.output_matrix()
+    C = np.hstack([Cq, np.zeros((Cq.shape[0], nx - n))])
+    states = [f"q[{i}]" for i in range(n)] + [f"qdot[{i}]" for i in range(n)]
+    for i in range(n_lag):
+        states += [f"x_w{i + 1}[{t}]" for t in lag_tags]
+    for j in range(n_gust):
+        states += [f"x_g{j + 1}{t}" for t in gust_tags]
+    return control.ss(
+        A,
+        B,
+        C,
+        np.zeros((C.shape[0], B.shape[1])),
+        states=states,
+        inputs=[f"V[{k}]" for k in range(model.n_patches)] + ["F_tip", "T_tip", "w_gust"],
+        outputs=["tip_w", "tip_theta", "root_M", "root_T"]
+        + [f"s[{k}]" for k in range(model.n_patches)],
+        name=name or f"{model.wing.name}_modal_unsteady",
+    )

@@ -1,0 +1,227 @@
+"""Unsteady strip theory per strip: Wagner lag (R.T. Jones), Küssner gust states, apparent mass.
+
+One implementation for both models, beside the quasi-steady :class:`StripLoadEvaluator`
+(whose coefficients it reuses, so that the steady limit is the quasi-steady model by
+construction). Per strip, semichord ``b = c/2``, ``a`` the elastic axis aft of mid-chord in
+semichords, ``lc = a_l rho V b`` (lift per unit downwash speed)::
+
+    Q     = V theta - w_dot + (x_p - x_ea) theta_dot           downwash at x_p (3/4 chord)
+    L_c   = L_0 + lc [A0 Q + sum_i A_i beta_i x_i + sum_j B_j gamma_j x_gj]
+    x_i'  = (V/b) (Q - beta_i x_i)          Wagner lag states (velocity-scaled: frozen at V = 0)
+    x_gj' = (V/b) (w_g - gamma_j x_gj)      Küssner gust-penetration states (no direct term)
+    L     = L_c + pi rho b^2 V theta_dot                    (non-circulatory, velocity)
+    M_ea  = (x_ea - x_ac) L_c + M_0 - pi rho b^3 V (1/2 - a) theta_dot
+
+``A0 = 1 - sum A_i``. In steady state ``x_i = Q / beta_i`` and ``x_gj = w_g / gamma_j``, so
+every static load equals the quasi-steady one. The apparent mass (non-circulatory
+acceleration terms) is a rigid added body per unit span: mass ``pi rho b^2`` at the
+mid-chord and pitch inertia ``pi rho b^4 / 8`` about it (:meth:`UnsteadyStripModel.added_body`);
+each model adds it to its own inertia. Constant terms (``L_0``, ``M_0``: incidence, c_l0,
+c_m0, aileron) act directly. See docs/aerodynamics.md.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from avc_mj.config.aero import AeroParams
+from avc_mj.core.errors import ArgumentError
+from avc_mj.physics.aero import StripLoadEvaluator, StripLoads
+from avc_mj.physics.theodorsen import JONES_WAGNER, KUSSNER
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class AddedBody:
+    """The apparent mass of each strip as a rigid body, per unit span (arrays (n,)).
+
+    Attributes
+    ----------
+    mass_kg_m : ndarray
+        pi rho b^2.
+    offset_m : ndarray
+        Position of its centre (the mid-chord) ahead of the elastic axis, ``a b``.
+    inertia_kg_m : ndarray
+        Pitch inertia about its own centre, pi rho b^4 / 8.
+    """
+
+    mass_kg_m: FloatArray
+    offset_m: FloatArray
+    inertia_kg_m: FloatArray
+
+    @property
+    def inertia_about_ea_kg_m(self) -> FloatArray:
+        """Pitch inertia about the elastic axis, pi rho b^4 (1/8 + a^2)."""
+        return self.inertia_kg_m + self.mass_kg_m * self.offset_m**2
+
+
+class UnsteadyStripModel:
+    """Linear unsteady strip model for fixed strip geometry (coefficients precomputed).
+
+    Parameters
+    ----------
+    params : AeroParams
+        Flight condition and section aerodynamics (``theory`` is not consulted: this is
+        the unsteady model whatever it says).
+    chord_m, elastic_axis_chord, aileron_mask, n_strips
+        As :class:`~avc_mj.physics.aero.StripLoadEvaluator`.
+    wagner, kussner : tuple of (amplitude, rate) pairs
+        Exponential approximations (default R.T. Jones and Sears & Sparks, see
+        :mod:`avc_mj.physics.theodorsen`).
+
+    Attributes (arrays (n,) unless said)
+    ------------------------------------
+    lift_per_downwash : lc = a_l rho V b, N s/m^2
+    moment_arm_m : x_ea - x_ac (the circulatory lift's arm about the EA)
+    downwash_per_twist, downwash_per_twist_rate, downwash_per_plunge_rate : Q coefficients
+    rate_per_s : V / b
+    lag_amplitude, lag_rate : (n_lag,) A_i, beta_i;  gust_amplitude, gust_rate : B_j, gamma_j
+    nc_lift_per_twist_rate, nc_moment_per_twist_rate : the non-circulatory velocity terms
+    lift_const, moment_const, drag : the constant loads
+    """
+
+    def __init__(
+        self,
+        params: AeroParams,
+        chord_m: ArrayLike,
+        elastic_axis_chord: ArrayLike,
+        aileron_mask: ArrayLike | None = None,
+        n_strips: int | None = None,
+        wagner: tuple[tuple[float, float], ...] = JONES_WAGNER,
+        kussner: tuple[tuple[float, float], ...] = KUSSNER,
+    ) -> None:
+        for name, terms in (("wagner", wagner), ("kussner", kussner)):
+            arr = np.asarray(terms, dtype=float)
+            if arr.ndim != 2 or arr.shape[1] != 2 or np.any(arr[:, 1] <= 0.0):
+                raise ArgumentError(name, terms, "(amplitude, rate > 0) pairs")
+        qs = StripLoadEvaluator(params, chord_m, elastic_axis_chord, aileron_mask, n_strips)
+        self.params = params
+        self.n_strips = qs.n_strips
+        n = self.n_strips
+        chord = np.broadcast_to(np.asarray(chord_m, dtype=float), (n,)).copy()
+        ea = np.broadcast_to(np.asarray(elastic_axis_chord, dtype=float), (n,)).copy()
+        b = 0.5 * chord
+        a_semi = (ea * chord - b) / b
+        v = params.speed_m_s
+        self.semichord_m = b
+        self.lift_per_downwash = qs._lift_per_normal_speed  # a_l rho V b (q c a / V)
+        self.moment_arm_m = qs._moment_arm_m
+        self.downwash_per_twist = np.full(n, v)
+        self.downwash_per_plunge_rate = np.full(n, -1.0)
+        self.downwash_per_twist_rate = (params.pitch_rate_point_chord - ea) * chord
+        self.rate_per_s = v / b
+        self.lag_amplitude = np.array([t[0] for t in wagner])
+        self.lag_rate = np.array([t[1] for t in wagner])
+        self.gust_amplitude = np.array([t[0] for t in kussner])
+        self.gust_rate = np.array([t[1] for t in kussner])
+        self.direct_fraction = 1.0 - float(self.lag_amplitude.sum())
+        self.nc_lift_per_twist_rate = (
+            qs._nc_lift_per_twist_rate if qs._has_nc else np.zeros(n)
+        ) * np.ones(n)
+        self.nc_moment_per_twist_rate = (
+            qs._nc_moment_per_twist_rate if qs._has_nc else np.zeros(n)
+        ) * np.ones(n)
+        self.lift_const = qs._lift_const * np.ones(n)
+        self.moment_const = qs._moment_const * np.ones(n)
+        self.drag = qs._drag * np.ones(n)
+        rho_am = params.rho_kg_m3 if params.apparent_mass else 0.0
+        self._added = AddedBody(np.pi * rho_am * b**2, a_semi * b, np.pi * rho_am * b**4 / 8.0)
+
+    @property
+    def n_lag(self) -> int:
+        """Wagner lag states per strip."""
+        return self.lag_rate.size
+
+    @property
+    def n_gust(self) -> int:
+        """Küssner gust states per strip."""
+        return self.gust_rate.size
+
+    def added_body(self) -> AddedBody:
+        """The apparent mass per unit span (zero when ``params.apparent_mass`` is False)."""
+        return self._added
+
+    # -- the linear map -------------------------------------------------------------------
+    def downwash(self, twist_rad, twist_rate_rad_s, plunge_rate_m_s) -> FloatArray:
+        """Q (m/s) at the pitch-rate point, per strip."""
+        return (
+            self.downwash_per_twist * twist_rad
+            + self.downwash_per_twist_rate * twist_rate_rad_s
+            + self.downwash_per_plunge_rate * plunge_rate_m_s
+        )
+
+    def lag_lift_coefficients(self) -> FloatArray:
+        """(n_lag, n) lift per unit lag state, lc A_i beta_i (N/m per m/s)."""
+        return self.lift_per_downwash[None, :] * (self.lag_amplitude * self.lag_rate)[:, None]
+
+    def gust_lift_coefficients(self) -> FloatArray:
+        """(n_gust, n) lift per unit gust state, lc B_j gamma_j."""
+        return self.lift_per_downwash[None, :] * (self.gust_amplitude * self.gust_rate)[:, None]
+
+    def steady_states(
+        self, twist_rad, twist_rate_rad_s, plunge_rate_m_s, gust_w_m_s
+    ) -> tuple[FloatArray, FloatArray]:
+        """Lag and gust states at rest in the given strip state: Q/beta_i, w_g/gamma_j."""
+        q = np.broadcast_to(
+            self.downwash(twist_rad, twist_rate_rad_s, plunge_rate_m_s), (self.n_strips,)
+        )
+        wg = np.broadcast_to(np.asarray(gust_w_m_s, dtype=float), (self.n_strips,))
+        return q[None, :] / self.lag_rate[:, None], wg[None, :] / self.gust_rate[:, None]
+
+    def evaluate(
+        self,
+        twist_rad: ArrayLike,
+        twist_rate_rad_s: ArrayLike,
+        plunge_rate_m_s: ArrayLike,
+        gust_w_m_s: ArrayLike,
+        lag_states: ArrayLike,
+        gust_states: ArrayLike,
+    ) -> tuple[StripLoads, FloatArray, FloatArray]:
+        """Loads (without the apparent-mass reaction) and the state derivatives.
+
+        Parameters
+        ----------
+        twist_rad, twist_rate_rad_s, plunge_rate_m_s, gust_w_m_s : array_like (n,)
+            As :meth:`StripLoadEvaluator.evaluate`.
+        lag_states : array_like (n_lag, n)
+            Wagner states x_i (m/s · s·V/b scaled: units of m/s).
+        gust_states : array_like (n_gust, n)
+            Küssner states x_gj.
+
+        Returns
+        -------
+        loads : StripLoads
+        lag_dot, gust_dot : ndarray (n_lag, n), (n_gust, n), per second
+        """
+        x = np.broadcast_to(np.asarray(lag_states, dtype=float), (self.n_lag, self.n_strips))
+        xg = np.broadcast_to(np.asarray(gust_states, dtype=float), (self.n_gust, self.n_strips))
+        q = self.downwash(twist_rad, twist_rate_rad_s, plunge_rate_m_s)
+        wg = np.broadcast_to(np.asarray(gust_w_m_s, dtype=float), (self.n_strips,))
+        circ = (
+            self.lift_const
+            + self.lift_per_downwash * self.direct_fraction * q
+            + np.sum(self.lag_lift_coefficients() * x, axis=0)
+            + np.sum(self.gust_lift_coefficients() * xg, axis=0)
+        )
+        rate = np.asarray(twist_rate_rad_s, dtype=float)
+        lift = circ + self.nc_lift_per_twist_rate * rate
+        moment = self.moment_arm_m * circ + self.moment_const + self.nc_moment_per_twist_rate * rate
+        loads = StripLoads(
+            np.broadcast_to(lift, (self.n_strips,)).copy(),
+            self.drag.copy(),
+            np.broadcast_to(moment, (self.n_strips,)).copy(),
+        )
+        lag_dot = self.rate_per_s * (q[None, :] - self.lag_rate[:, None] * x)
+        gust_dot = self.rate_per_s * (wg[None, :] - self.gust_rate[:, None] * xg)
+        return loads, lag_dot, gust_dot
+
+
+def unsteady_model(
+    params: AeroParams, chord_m: ArrayLike, elastic_axis_chord: ArrayLike, **kwargs
+) -> UnsteadyStripModel:
+    """The unsteady model without the constant (aileron) terms, for linear analysis."""
+    return UnsteadyStripModel(replace(params, aileron=None), chord_m, elastic_axis_chord, **kwargs)
