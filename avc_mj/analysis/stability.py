@@ -176,12 +176,16 @@ class MujocoSystem(_System):
         super().__init__(wing)
         _positive_int("segments", segments, allow_none=True)
         self.wm = build_wing(wing, segments)  # compiled before any callback is installed
+        if self.params.unsteady:
+            from avc_mj.mj.unsteady import add_lag_states
+
+            self.wm = add_lag_states(self.wm, self.params)
 
     def _state_matrix(self, speed_m_s: float) -> np.ndarray:
-        from avc_mj.mj.aero_callback import AeroCallback, installed
+        from avc_mj.mj.aero_callback import installed, make_callback
         from avc_mj.mj.linearize import linearize
 
-        callback = AeroCallback(self.wm, self.params_at(speed_m_s))
+        callback = make_callback(self.wm, self.params_at(speed_m_s))
         with installed(callback):
             return linearize(self.wm).A
 

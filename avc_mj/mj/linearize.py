@@ -18,6 +18,12 @@ equilibrium and turns the discrete map into a continuous-time model. Two convers
 
 ``mjd_transitionFD`` runs the full pipeline, so a ``mjcb_passive`` callback installed at call
 time (aerodynamics) is part of the result (as explicit forces in f); nothing is cached.
+
+Activations (the lag and gust states of unsteady strip theory, :mod:`avc_mj.mj.unsteady`)
+are integrated by explicit Euler, act⁺ = act + h·act_dot(q, v, act, u), so their rows
+invert exactly as A_c[act] = (A_d[act] − I[act]) / h, B_c[act] = B_d[act] / h; the forces
+they cause enter the velocity rows as ∂f/∂act = M̃ A_d[v, act] / h. Such a model gains the
+states ``act[x_w1[k]]`` ... and, with its gust actuator, the input ``w_gust``.
 """
 
 from __future__ import annotations
@@ -28,8 +34,10 @@ import numpy as np
 import scipy.linalg
 
 from avc_mj.core.errors import ArgumentError
+from avc_mj.mj.aero_callback import GUST_ACTUATOR, LAG_ACTUATOR
 from avc_mj.mj.build import WingModel
 from avc_mj.mj.integrator import MJ_INTEGRATORS, stiffness_and_mass, temporary_options
+from avc_mj.physics.theodorsen import JONES_WAGNER, KUSSNER
 
 METHODS = ("euler", "logm")
 
@@ -48,6 +56,7 @@ def linearize(
     *,
     qpos: np.ndarray | None = None,
     ctrl: np.ndarray | None = None,
+    act: np.ndarray | None = None,
     eps: float = 1e-6,
     dt_s: float | None = None,
     method: str = "euler",
@@ -63,6 +72,8 @@ def linearize(
         Equilibrium joint angles (default ``qpos0``, the straight wing).
     ctrl : array, optional
         Actuator inputs there (default zero): patch volts, then F_tip, T_tip.
+    act : array, optional
+        Activations there (lag states; default zero, their rest value at zero lift).
     eps : float
         Finite-difference perturbation of ``mjd_transitionFD`` (centred).
     dt_s : float, optional
@@ -73,8 +84,9 @@ def linearize(
     Returns
     -------
     control.StateSpace
-        States ``qpos[<joint>]`` then ``qvel[<joint>]``; inputs ``V[k]``, ``F_tip``,
-        ``T_tip``; outputs ``wm.output_names`` (tip_w, tip_theta, root_M, root_T, s[k]).
+        States ``qpos[<joint>]`` then ``qvel[<joint>]`` (then ``act[...]``); inputs ``V[k]``,
+        ``F_tip``, ``T_tip`` (then ``w_gust``); outputs ``wm.output_names`` (tip_w,
+        tip_theta, root_M, root_T, s[k]).
     """
     if method not in METHODS:
         raise ArgumentError("method", method, f"one of {METHODS}")
@@ -92,6 +104,8 @@ def linearize(
     d.qpos[:] = _vector(qpos, m.nq, m.qpos0, "qpos")
     d.qvel[:] = 0.0
     d.ctrl[:] = _vector(ctrl, m.nu, np.zeros(m.nu), "ctrl")
+    if m.na:
+        d.act[:] = _vector(act, m.na, np.zeros(m.na), "act")
     nv, nx = m.nv, 2 * m.nv + m.na
     Ad = np.zeros((nx, nx))
     Bd = np.zeros((nx, m.nu))
@@ -113,18 +127,38 @@ def linearize(
     n_patch = len(wm.patch_actuator_ids)
     inputs = [f"V[{k}]" for k in range(n_patch)] + ["F_tip", "T_tip"]
     order = list(wm.patch_actuator_ids) + [wm.tip_force_actuator_id, wm.tip_torque_actuator_id]
+    gust_id = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, wm.prefix + GUST_ACTUATOR)
+    if gust_id >= 0:
+        inputs.append("w_gust")
+        order.append(gust_id)
     dof_of = [m.jnt_dofadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, j)] for j in joints]
-    states = np.concatenate([dof_of, nv + np.asarray(dof_of)])
+    act_rows, act_names = _activation_states(wm)
+    states = np.concatenate([dof_of, nv + np.asarray(dof_of), 2 * nv + act_rows]).astype(int)
     return control.ss(
         Ac[np.ix_(states, states)],
         Bc[np.ix_(states, order)],
         Cd[np.ix_(rows, states)],
         Dd[np.ix_(rows, order)],
-        states=[f"qpos[{j}]" for j in joints] + [f"qvel[{j}]" for j in joints],
+        states=[f"qpos[{j}]" for j in joints] + [f"qvel[{j}]" for j in joints] + act_names,
         inputs=inputs,
         outputs=list(wm.output_names),
         name=f"{wm.wing.name}_mujoco",
     )
+
+
+def _activation_states(wm: WingModel) -> tuple[np.ndarray, list[str]]:
+    """Rows (in ``act``) and names of the wing's lag-actuator activations (none: empty)."""
+    m = wm.model
+    lag_id = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, wm.prefix + LAG_ACTUATOR)
+    if lag_id < 0:
+        return np.zeros(0, dtype=int), []
+    adr, num = int(m.actuator_actadr[lag_id]), int(m.actuator_actnum[lag_id])
+    tags = [f"x_w{i + 1}" for i in range(len(JONES_WAGNER))]
+    tags += [f"x_g{j + 1}" for j in range(len(KUSSNER))]
+    names = [f"act[{t}[{k}]]" for t in tags for k in range(wm.segments)]
+    if len(names) != num:
+        raise ArgumentError("model", num, f"{len(names)} activations on '{LAG_ACTUATOR}'")
+    return adr + np.arange(num), names
 
 
 def _invert_euler(
@@ -132,22 +166,27 @@ def _invert_euler(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Exact continuous (A, B) behind a semi-implicit Euler map (module docstring).
 
-    Assumes the implicit part of the step is the joint damping only (no tendon damping,
-    no activation states), which is how :func:`avc_mj.mj.build.build_wing` builds.
+    Assumes the implicit part of the step is the joint damping only (no tendon damping),
+    which is how :func:`avc_mj.mj.build.build_wing` builds; activations are explicit.
     """
-    if m.na or np.any(m.tendon_damping):
-        raise ArgumentError(
-            "model", m.na, "no activation states and no tendon damping (method='euler')"
-        )
-    nv = m.nv
+    if np.any(m.tendon_damping):
+        raise ArgumentError("model", m.na, "no tendon damping (method='euler')")
+    nv, na = m.nv, m.na
     M_tilde = M.copy()
     if not m.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_EULERDAMP:
         M_tilde += h * np.diag(m.dof_damping)
-    f_q = M_tilde @ Ad[nv:, :nv] / h
-    f_v = M_tilde @ (Ad[nv:, nv:] - np.eye(nv)) / h
-    b_u = M_tilde @ Bd[nv:] / h
-    Ac = np.block([[np.zeros((nv, nv)), np.eye(nv)], [np.linalg.solve(M, np.hstack([f_q, f_v]))]])
-    Bc = np.vstack([np.zeros((nv, m.nu)), np.linalg.solve(M, b_u)])
+    v = slice(nv, 2 * nv)
+    f_q = M_tilde @ Ad[v, :nv] / h
+    f_v = M_tilde @ (Ad[v, v] - np.eye(nv)) / h
+    f_a = M_tilde @ Ad[v, 2 * nv :] / h
+    b_u = M_tilde @ Bd[v] / h
+    Ac = np.zeros((2 * nv + na, 2 * nv + na))
+    Ac[:nv, v] = np.eye(nv)
+    Ac[v] = np.linalg.solve(M, np.hstack([f_q, f_v, f_a]))
+    Bc = np.vstack([np.zeros((nv, m.nu)), np.linalg.solve(M, b_u), np.zeros((na, m.nu))])
+    if na:
+        Ac[2 * nv :] = (Ad[2 * nv :] - np.eye(2 * nv + na)[2 * nv :]) / h
+        Bc[2 * nv :] = Bd[2 * nv :] / h
     return Ac, Bc
 
 

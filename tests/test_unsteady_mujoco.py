@@ -1,0 +1,244 @@
+"""Unsteady strip theory in MuJoCo: lag states in ``act`` (mjcb_act_dyn), the linearised A
+against a hand-derived A, flutter against the modal model, the gust column, sharp-edged-gust
+responses of both models, starting at rest, and the quasi-steady path unchanged."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import mujoco
+import numpy as np
+import pytest
+from conftest import WINGS
+
+from avc_mj.analysis import stability as st
+from avc_mj.config.tomlcheck import load_toml
+from avc_mj.config.wing import wing_from_dict
+from avc_mj.core.errors import AvcMjError
+from avc_mj.mj.aero_callback import (
+    AeroCallback,
+    UnsteadyAeroCallback,
+    installed,
+    make_callback,
+)
+from avc_mj.mj.build import build_wing
+from avc_mj.mj.linearize import linearize
+from avc_mj.mj.unsteady import LAG_RATE_DT, add_lag_states, lag_timestep_limit_s
+from avc_mj.modal.aero import aeroelastic_state_space
+from avc_mj.modal.model import ModalModel
+
+GOLAND = WINGS / "goland_wing.toml"
+
+
+def _goland(zeta: float = 0.0, cd0: float = 0.0, speed_m_s: float = 120.0):
+    data = load_toml(GOLAND)
+    data["structure"]["damping_ratio"] = zeta
+    data["aero"]["cd0"] = cd0
+    data["aero"]["theory"] = "unsteady"
+    data["aero"]["speed_m_s"] = speed_m_s
+    return wing_from_dict(data, source="<goland unsteady>")
+
+
+def _analytic_a(wm, params) -> tuple[np.ndarray, np.ndarray]:
+    """A and the gust column of the hinge chain with unsteady strip theory, by hand.
+
+    Small motions of the straight planar chain: a point at span s and chordwise x (ahead of
+    the EA) of body k moves vertically by Σ_{j<=k} φ_j (s − h_j) + Σ_{j<=k} θ_j x, so
+    M = ∫ J_zᵀ J_z dm (structure: m at x = −e, I_θ about the EA; air: πρb² at x = ab and
+    πρb⁴/8 about it); strip k (centre c_k, width ℓ_k) has θ_k = Σ θ_j, ẇ_k = Σ φ̇_j (c_k − h_j)
+    and the textbook loads (UNSTEADY_AERO.md) with a_l = 2π.
+    """
+    m_model = wm.model
+    wing = wm.wing
+    sec = wing.structure.sections[0]
+    rho, v = params.rho_kg_m3, params.speed_m_s
+    b = sec.chord_m / 2
+    a = (sec.elastic_axis_chord * sec.chord_m - b) / b
+    e = (sec.cg_chord - sec.elastic_axis_chord) * sec.chord_m
+    m_s, i_s = sec.mass_per_length_kg_m, sec.torsional_inertia_kg_m
+    m_a, x_a = np.pi * rho * b**2, a * b
+    i_a = np.pi * rho * b**4 / 8 + m_a * x_a**2
+    n, nv, na = wm.segments, m_model.nv, m_model.na
+    f_dof, t_dof = wm.flap_dof_adr, wm.twist_dof_adr
+    h = wm.hinge_s_m
+    lo, hi = wm.strip_bounds_m
+    c, ell = 0.5 * (lo + hi), hi - lo
+
+    def moment_int(k: int, i: int, j: int) -> float:  # ∫ (s − h_i)(s − h_j) ds on body k
+        f = lambda s: s**3 / 3 - (h[i] + h[j]) * s**2 / 2 + h[i] * h[j] * s  # noqa: E731
+        return f(hi[k]) - f(lo[k])
+
+    def first_int(k: int, i: int) -> float:  # ∫ (s − h_i) ds on body k
+        return (hi[k] ** 2 - lo[k] ** 2) / 2 - h[i] * (hi[k] - lo[k])
+
+    M = np.zeros((nv, nv))
+    for k in range(n):
+        for i in range(k + 1):
+            for j in range(k + 1):
+                M[f_dof[i], f_dof[j]] += (m_s + m_a) * moment_int(k, i, j)
+                M[f_dof[i], t_dof[j]] += (-m_s * e + m_a * x_a) * first_int(k, i)
+                M[t_dof[i], f_dof[j]] += (-m_s * e + m_a * x_a) * first_int(k, j)
+                M[t_dof[i], t_dof[j]] += (i_s + i_a) * ell[k]
+    K = np.zeros((nv, nv))
+    K[f_dof, f_dof] = wm.flap_stiffness_nm_rad
+    K[t_dof, t_dof] = wm.twist_stiffness_nm_rad
+    D = np.diag(m_model.dof_damping)
+    # strip kinematics: theta = T q, theta_dot = T v, w_dot = W v
+    T = np.zeros((n, nv))
+    W = np.zeros((n, nv))
+    for k in range(n):
+        for j in range(k + 1):
+            T[k, t_dof[j]] = 1.0
+            W[k, f_dof[j]] = c[k] - h[j]
+    lc = 2 * np.pi * rho * v * b
+    A1, b1, A2, b2 = 0.165, 0.0455, 0.335, 0.3  # R.T. Jones
+    B1, g1, B2, g2 = 0.5, 0.13, 0.5, 1.0  # Küssner two-term
+    A0, r = 1 - A1 - A2, v / b
+    q_q, q_v = v * T, b * (0.5 - a) * T - W  # Q = q_q q + q_v v
+    lag_lift = lc * np.array([A1 * b1, A2 * b2, B1 * g1, B2 * g2])
+    # loads per unit span: L = lc A0 Q + Σ c_i x_i + πρb²V θ̇; M = b(½ + a) L_c − πρb³V(½ − a) θ̇
+    arm = b * (0.5 + a)
+    lnc, mnc = np.pi * rho * b**2 * v, -np.pi * rho * b**3 * v * (0.5 - a)
+    gen_l = (W * ell[:, None]).T  # generalized force of unit lift per unit span on strip k
+    gen_m = (T * ell[:, None]).T
+    F_q = (gen_l + arm * gen_m) @ (lc * A0 * q_q)
+    F_v = (gen_l + arm * gen_m) @ (lc * A0 * q_v) + (gen_l * lnc + gen_m * mnc) @ T
+    F_x = np.hstack([(gen_l + arm * gen_m) * cl for cl in lag_lift])
+    act_rows = np.zeros((na, 2 * nv + na))
+    for i, beta in enumerate((b1, b2)):
+        sl = slice(i * n, (i + 1) * n)
+        act_rows[sl, :nv] = r * q_q
+        act_rows[sl, nv : 2 * nv] = r * q_v
+        act_rows[sl, 2 * nv + i * n : 2 * nv + (i + 1) * n] = -r * beta * np.eye(n)
+    for j, gamma in enumerate((g1, g2)):
+        o = (2 + j) * n
+        act_rows[o : o + n, 2 * nv + o : 2 * nv + o + n] = -r * gamma * np.eye(n)
+    A = np.zeros((2 * nv + na, 2 * nv + na))
+    A[:nv, nv : 2 * nv] = np.eye(nv)
+    A[nv : 2 * nv] = np.linalg.solve(M, np.hstack([-K + F_q, -D + F_v, F_x]))
+    A[2 * nv :] = act_rows
+    b_gust = np.zeros(2 * nv + na)
+    b_gust[2 * nv + 2 * n :] = r
+    return A, b_gust
+
+
+def test_linearised_a_with_lag_states_equals_analytic_a() -> None:
+    """Two segments (the builder's minimum; a one-segment chain has no root-load tendon)."""
+    wing = _goland(zeta=0.02)
+    params = wing.aero
+    wm = add_lag_states(build_wing(wing, 2), params)
+    with installed(UnsteadyAeroCallback(wm, params)):
+        lin = linearize(wm)
+    A_an, b_an = _analytic_a(wm, params)
+    nv = wm.model.nv
+    order = np.concatenate([np.arange(2 * nv), 2 * nv + np.arange(wm.model.na)])
+    A_mj = lin.A  # joint order = dof order here, then the activations
+    assert lin.state_labels[2 * nv] == "act[x_w1[0]]"
+    rel = np.abs(A_mj - A_an[np.ix_(order, order)]).max(axis=1) / np.abs(A_an).max(axis=1)
+    print(f"max row-relative |A_mujoco - A_analytic| = {rel.max():.2e}")
+    assert rel.max() < 1e-8
+    col = lin.B[:, lin.input_labels.index("w_gust")]
+    assert np.abs(col - b_an).max() < 1e-8 * np.abs(b_an).max()
+
+
+@pytest.mark.parametrize("segments", [16])
+def test_goland_flutter_mujoco_vs_modal(segments: int) -> None:
+    wing = _goland()
+    speeds = [120.0, 130.0, 140.0]
+    mj = st.flutter_speed(st.MujocoSystem(wing, segments), speeds, resolution_m_s=1e-3)
+    modal = st.flutter_speed(st.ModalSystem(wing, 4, 4), speeds, resolution_m_s=1e-3)
+    print(
+        f"Goland unsteady flutter: MuJoCo ({segments} seg) {mj.speed_m_s:.3f} m/s at "
+        f"{mj.omega_rad_s:.3f} rad/s, modal {modal.speed_m_s:.3f} m/s at "
+        f"{modal.omega_rad_s:.3f} rad/s"
+    )
+    assert mj.speed_m_s == pytest.approx(modal.speed_m_s, rel=2e-3)
+    assert mj.omega_rad_s == pytest.approx(modal.omega_rad_s, rel=2e-3)
+
+
+def test_sharp_edged_gust_responses_of_both_models_agree() -> None:
+    """Unit sharp-edged gust on the Goland wing at 100 m/s: tip deflection over 0.3 s."""
+    wing = _goland(speed_m_s=100.0)
+    params = wing.aero
+    wm = add_lag_states(build_wing(wing, 16), params)
+    m = wm.model
+    d = mujoco.MjData(m)
+    t_end = 0.3
+    steps = int(round(t_end / m.opt.timestep))
+    cb = UnsteadyAeroCallback(wm, params, gust=lambda t: 1.0)
+    tip = []
+    with installed(cb):
+        mujoco.mj_forward(m, d)
+        for _ in range(steps):
+            mujoco.mj_step(m, d)
+            tip.append(wm.outputs(d)[0])
+    t = m.opt.timestep * np.arange(1, steps + 1)
+    sys = aeroelastic_state_space(ModalModel(wing, 4, 4), params)
+    u = np.zeros((sys.ninputs, t.size))
+    u[sys.input_labels.index("w_gust")] = 1.0
+    import control
+
+    modal = control.forced_response(sys, T=np.concatenate([[0.0], t]), U=np.hstack([u[:, :1], u]))
+    w_modal = modal.outputs[0][1:]
+    err = np.abs(np.array(tip) - w_modal).max() / np.abs(w_modal).max()
+    print(f"sharp gust: tip w peak {np.abs(w_modal).max():.4e} m, MuJoCo vs modal {err:.2e}")
+    assert err < 1e-2
+
+
+def test_lag_states_start_at_rest_at_trim() -> None:
+    """At a twisted static state with x_i = Q/β_i nothing moves: act_dot = 0 and the loads
+    equal the quasi-steady callback's."""
+    wing = _goland(speed_m_s=60.0)
+    params = replace(wing.aero, root_incidence_rad=0.02)
+    wm = add_lag_states(build_wing(wing, 8), params)
+    m = wm.model
+    d = mujoco.MjData(m)
+    d.qpos[wm.twist_qpos_adr] = 0.01
+    cb = UnsteadyAeroCallback(wm, params)
+    cb.start_at_rest(d)
+    mujoco.mj_forward(m, d)
+    before = d.qfrc_passive.copy()
+    cb.apply(d)
+    unsteady = d.qfrc_passive - before
+    assert np.abs(d.act_dot).max() < 1e-12 * np.abs(d.act).max()
+    qs = AeroCallback(wm, params)
+    d.qfrc_passive[:] = before
+    qs.apply(d)
+    quasi = d.qfrc_passive - before
+    assert unsteady == pytest.approx(quasi, rel=1e-12, abs=1e-12 * np.abs(quasi).max())
+
+
+def test_timestep_bound_and_callback_choice() -> None:
+    wing = _goland(speed_m_s=120.0)
+    wm = build_wing(wing, 4)
+    wu = add_lag_states(wm, wing.aero)
+    assert wu.model.opt.timestep <= lag_timestep_limit_s(wm, wing.aero)
+    b = wing.structure.sections[0].chord_m / 2
+    assert lag_timestep_limit_s(wm, wing.aero) == pytest.approx(LAG_RATE_DT * b / 120.0)
+    assert wm.model.na == 0 and wu.model.na == 4 * 4  # the original is untouched
+    assert isinstance(make_callback(wu, wing.aero), UnsteadyAeroCallback)
+    assert type(make_callback(wm, replace(wing.aero, theory="quasi_steady"))) is AeroCallback
+    with pytest.raises(AvcMjError):
+        UnsteadyAeroCallback(wm, wing.aero)  # no lag actuator
+
+
+def test_two_models_in_one_process() -> None:
+    """A quasi-steady and an unsteady callback installed together act on their own models."""
+    wing = _goland(speed_m_s=100.0)
+    qs_wm = build_wing(wing, 4)
+    un_wm = add_lag_states(build_wing(wing, 4), wing.aero)
+    qs_cb = AeroCallback(qs_wm, replace(wing.aero, theory="quasi_steady"))
+    un_cb = UnsteadyAeroCallback(un_wm, wing.aero)
+    d1, d2 = mujoco.MjData(qs_wm.model), mujoco.MjData(un_wm.model)
+    for d in (d1, d2):
+        d.qpos[:] = 0.01
+    with installed(qs_cb), installed(un_cb):
+        mujoco.mj_forward(qs_wm.model, d1)
+        mujoco.mj_forward(un_wm.model, d2)
+    ref1 = mujoco.MjData(qs_wm.model)
+    ref1.qpos[:] = 0.01
+    mujoco.mj_forward(qs_wm.model, ref1)
+    qs_cb.apply(ref1)
+    assert d1.qfrc_passive == pytest.approx(ref1.qfrc_passive, rel=1e-14)
+    assert np.abs(d2.act_dot).max() > 0.0  # the act_dyn hook ran on the unsteady model
+    assert mujoco.get_mjcb_passive() is None and mujoco.get_mjcb_act_dyn() is None
