@@ -242,3 +242,21 @@ def test_two_models_in_one_process() -> None:
     assert d1.qfrc_passive == pytest.approx(ref1.qfrc_passive, rel=1e-14)
     assert np.abs(d2.act_dot).max() > 0.0  # the act_dyn hook ran on the unsteady model
     assert mujoco.get_mjcb_passive() is None and mujoco.get_mjcb_act_dyn() is None
+
+
+def test_numba_kernel_equals_python_kernel() -> None:
+    wing = _goland(speed_m_s=90.0)
+    wm = add_lag_states(build_wing(wing, 6), wing.aero)
+    rng = np.random.default_rng(3)
+    out = []
+    for backend in ("numba", "python"):
+        d = mujoco.MjData(wm.model)
+        d.qpos[:] = 0.02 * rng.standard_normal(wm.model.nq)
+        d.qvel[:] = rng.standard_normal(wm.model.nv)
+        d.act[:] = rng.standard_normal(wm.model.na)
+        rng = np.random.default_rng(3)
+        cb = UnsteadyAeroCallback(wm, wing.aero, gust=lambda t: 0.5, backend=backend)
+        mujoco.mj_forward(wm.model, d)
+        cb.act_dyn(d)
+        out.append(np.concatenate([d.qfrc_passive, d.act_dot]))
+    assert out[0] == pytest.approx(out[1], rel=1e-13, abs=1e-13 * np.abs(out[1]).max())

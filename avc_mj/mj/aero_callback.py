@@ -387,8 +387,12 @@ def installed(callback: AeroCallback) -> Iterator[AeroCallback]:
 LAG_ACTUATOR = "aero_lag"
 GUST_ACTUATOR = "w_gust"
 
-#: Rows of the unsteady coefficient table (per strip, per unit span).
+#: Rows of the unsteady coefficient table ``table`` (per strip, per unit span), followed by
+#: two rows per lag term (lift per state lc A_i β_i, β_i) and per gust term (lc B_j γ_j, γ_j).
 _U_ROWS = (
+    "offset",  # strip centre − hinge along the span, m
+    "width",  # strip width, m
+    "factor",  # spanwise gust factor f(s)
     "L0",  # constant lift (incidence, c_l0, aileron)
     "LQ",  # lift per unit downwash Q, direct part: A0 lc
     "Lnc",  # non-circulatory lift per twist rate
@@ -403,68 +407,64 @@ _U_ROWS = (
     "Fw",  # upward force cancelling the apparent mass's weight (N/m)
     "xw",  # its point: the mid-chord, ahead of the EA (m)
 )
+_N_FIXED = len(_U_ROWS)
 
 
 def _unsteady_kernel(
-    gust_w: float,
+    gust_fn_w: float,
     xpos: np.ndarray,
     xmat: np.ndarray,
     cvel: np.ndarray,
     com: np.ndarray,
-    bodies: np.ndarray,
-    offset: np.ndarray,
-    width: np.ndarray,
-    coef: np.ndarray,
-    lag: np.ndarray,
-    gustc: np.ndarray,
-    factor: np.ndarray,
+    ints: np.ndarray,
+    joints: np.ndarray,
+    table: np.ndarray,
     act: np.ndarray,
     act_dot: np.ndarray,
     xanchor: np.ndarray,
     xaxis: np.ndarray,
-    jnt_slot: np.ndarray,
-    jnt_ids: np.ndarray,
-    jnt_dof: np.ndarray,
     qfrc: np.ndarray,
     spring: np.ndarray,
     damper: np.ndarray,
-    gravcomp: np.ndarray,
-    fluid: np.ndarray,
+    ctrl: np.ndarray,
     rebuild: bool,
     state: np.ndarray,
-    sum_f: np.ndarray,
-    sum_t: np.ndarray,
+    sums: np.ndarray,
 ) -> None:
     """Strip loads with lag states: act_dot and the generalized forces (loops: numba).
 
-    ``coef`` rows: :data:`_U_ROWS`. ``lag`` (n_lag, 2, n): lift per lag state lc A_i β_i
-    and β_i; ``gustc`` (n_gust, 2, n): lc B_j γ_j and γ_j. ``act`` / ``act_dot``: the
-    actuator's activations, term-major (x_w1 of every strip, x_w2, ..., x_g1, ...).
-    ``rebuild``: set ``qfrc`` to spring + damper + gravcomp + fluid (what ``mj_passive``
-    sums) before adding, so that a call in the actuation stage is idempotent
-    (``mjd_transitionFD`` skips the position and velocity stages when it perturbs ``act``
-    and ``ctrl``).
+    ``ints``: [n_lag, n_gust, act address, gust actuator id, body ids...]; ``joints`` (3, nj):
+    joint ids, strip slots, dof addresses; ``table``: :data:`_U_ROWS` then the lag and gust
+    rows. Activations are term-major (x_w1 of every strip, x_w2, ..., x_g1, ...). The gust
+    is ``gust_fn_w`` plus the gust actuator's ``ctrl``. ``rebuild``: set ``qfrc`` to
+    spring + damper (what ``mj_passive`` sums on this model) before adding, so that a call in
+    the actuation stage is idempotent (``mjd_transitionFD`` skips the position and velocity
+    stages when it perturbs ``act`` and ``ctrl``). ``state`` (n, 6): θ, θ̇, ẇ, w_g, lift,
+    moment per strip; ``sums`` (n, 6): reverse cumulative force and moment sums (scratch).
     """
-    n = bodies.shape[0]
-    n_lag = lag.shape[0]
-    n_gust = gustc.shape[0]
+    n_lag = ints[0]
+    n_gust = ints[1]
+    adr = ints[2]
+    n = ints.shape[0] - 4
+    gust_w = gust_fn_w + ctrl[ints[3]]
     if rebuild:
         for i in range(qfrc.shape[0]):
-            qfrc[i] = spring[i] + damper[i] + gravcomp[i] + fluid[i]
+            qfrc[i] = spring[i] + damper[i]
     fx_acc = 0.0
-    fy_acc = 0.0
     fz_acc = 0.0
     tx_acc = 0.0
     ty_acc = 0.0
     tz_acc = 0.0
     for k in range(n - 1, -1, -1):
-        b = bodies[k]
+        b = ints[4 + k]
+        off = table[0, k]
+        wid = table[1, k]
         ex = -xmat[b, 1]
         ey = -xmat[b, 4]
         ez = -xmat[b, 7]
-        px = xpos[b, 0] + offset[k] * ex
-        py = xpos[b, 1] + offset[k] * ey
-        pz = xpos[b, 2] + offset[k] * ez
+        px = xpos[b, 0] + off * ex
+        py = xpos[b, 1] + off * ey
+        pz = xpos[b, 2] + off * ez
         wx = cvel[b, 0]
         wy = cvel[b, 1]
         wz = cvel[b, 2]
@@ -473,27 +473,30 @@ def _unsteady_kernel(
         vz = cvel[b, 5] + wx * ry - wy * rx
         theta = math.asin(min(1.0, max(-1.0, xmat[b, 6])))
         theta_dot = wx * ex + wy * ey + wz * ez
-        wg = gust_w * factor[k]
-        q = coef[7, k] * theta + coef[8, k] * theta_dot + coef[9, k] * vz
-        rate = coef[10, k]
-        circ = coef[0, k] + coef[1, k] * q
+        wg = gust_w * table[2, k]
+        q = table[10, k] * theta + table[11, k] * theta_dot + table[12, k] * vz
+        rate = table[13, k]
+        circ = table[3, k] + table[4, k] * q
         for i in range(n_lag):
-            x = act[i * n + k]
-            circ += lag[i, 0, k] * x
-            act_dot[i * n + k] = rate * (q - lag[i, 1, k] * x)
+            x = act[adr + i * n + k]
+            circ += table[_N_FIXED + 2 * i, k] * x
+            act_dot[adr + i * n + k] = rate * (q - table[_N_FIXED + 2 * i + 1, k] * x)
         for j in range(n_gust):
-            x = act[(n_lag + j) * n + k]
-            circ += gustc[j, 0, k] * x
-            act_dot[(n_lag + j) * n + k] = rate * (wg - gustc[j, 1, k] * x)
-        lift = (circ + coef[2, k] * theta_dot) * width[k]
-        moment = (coef[4, k] * circ + coef[3, k] + coef[5, k] * theta_dot) * width[k]
-        drag = coef[6, k] * width[k]
+            r = _N_FIXED + 2 * (n_lag + j)
+            x = act[adr + (n_lag + j) * n + k]
+            circ += table[r, k] * x
+            act_dot[adr + (n_lag + j) * n + k] = rate * (wg - table[r + 1, k] * x)
+        lift_pu = circ + table[5, k] * theta_dot
+        moment_pu = table[7, k] * circ + table[6, k] + table[8, k] * theta_dot
+        lift = lift_pu * wid
+        moment = moment_pu * wid
+        drag = table[9, k] * wid
         state[k, 0] = theta
         state[k, 1] = theta_dot
         state[k, 2] = vz
         state[k, 3] = wg
-        state[k, 4] = lift / width[k]
-        state[k, 5] = moment / width[k]
+        state[k, 4] = lift_pu
+        state[k, 5] = moment_pu
         fx = -drag
         fz = lift
         fx_acc += fx
@@ -501,36 +504,36 @@ def _unsteady_kernel(
         tx_acc += moment * ex + (py * fz)
         ty_acc += moment * ey + (pz * fx - px * fz)
         tz_acc += moment * ez + (-py * fx)
-        fw = coef[11, k] * width[k]
+        fw = table[14, k] * wid
         if fw != 0.0:  # world-z force at the mid-chord (chord axis = body x axis)
-            qx = px + coef[12, k] * xmat[b, 0]
-            qy = py + coef[12, k] * xmat[b, 3]
+            qx = px + table[15, k] * xmat[b, 0]
+            qy = py + table[15, k] * xmat[b, 3]
             fz_acc += fw
             tx_acc += qy * fw
             ty_acc += -qx * fw
-        sum_f[k, 0] = fx_acc
-        sum_f[k, 1] = fy_acc
-        sum_f[k, 2] = fz_acc
-        sum_t[k, 0] = tx_acc
-        sum_t[k, 1] = ty_acc
-        sum_t[k, 2] = tz_acc
-    for i in range(jnt_ids.shape[0]):
-        j = jnt_ids[i]
-        k = jnt_slot[i]
+        sums[k, 0] = fx_acc
+        sums[k, 1] = 0.0
+        sums[k, 2] = fz_acc
+        sums[k, 3] = tx_acc
+        sums[k, 4] = ty_acc
+        sums[k, 5] = tz_acc
+    for i in range(joints.shape[1]):
+        j = joints[0, i]
+        k = joints[1, i]
         ax = xaxis[j, 0]
         ay = xaxis[j, 1]
         az = xaxis[j, 2]
         x0 = xanchor[j, 0]
         x1 = xanchor[j, 1]
         x2 = xanchor[j, 2]
-        f0 = sum_f[k, 0]
-        f1 = sum_f[k, 1]
-        f2 = sum_f[k, 2]
+        f0 = sums[k, 0]
+        f1 = sums[k, 1]
+        f2 = sums[k, 2]
         cx = x1 * f2 - x2 * f1
         cy = x2 * f0 - x0 * f2
         cz = x0 * f1 - x1 * f0
-        qfrc[jnt_dof[i]] += (
-            ax * (sum_t[k, 0] - cx) + ay * (sum_t[k, 1] - cy) + az * (sum_t[k, 2] - cz)
+        qfrc[joints[2, i]] += (
+            ax * (sums[k, 3] - cx) + ay * (sums[k, 4] - cy) + az * (sums[k, 5] - cz)
         )
 
 
@@ -594,116 +597,92 @@ class UnsteadyAeroCallback(AeroCallback):
                 f"lag actuator of '{wm.wing.name}' holds {self.act_num} states, expected "
                 f"{(strips.n_lag + strips.n_gust) * n}"
             )
+        if m.ngravcomp or m.opt.density > 0.0 or m.opt.viscosity > 0.0:
+            raise AvcMjError(
+                f"wing '{wm.wing.name}': the unsteady callback rebuilds qfrc_passive as spring "
+                "+ damper; gravity compensation and fluid forces are not supported"
+            )
         body = strips.added_body()
         g = -float(m.opt.gravity[2])
         ones = np.ones(n)
-        self.ucoef = np.ascontiguousarray(
-            np.vstack(
-                [
-                    strips.lift_const,
-                    strips.lift_per_downwash * strips.direct_fraction,
-                    strips.nc_lift_per_twist_rate,
-                    strips.moment_const,
-                    strips.moment_arm_m,
-                    strips.nc_moment_per_twist_rate,
-                    strips.drag,
-                    strips.downwash_per_twist,
-                    strips.downwash_per_twist_rate,
-                    strips.downwash_per_plunge_rate,
-                    strips.rate_per_s * ones,
-                    body.mass_kg_m * g,
-                    body.offset_m,
-                ]
-            )
+        rows = [
+            self.offset,
+            self.width,
+            self.factor,
+            strips.lift_const,
+            strips.lift_per_downwash * strips.direct_fraction,
+            strips.nc_lift_per_twist_rate,
+            strips.moment_const,
+            strips.moment_arm_m,
+            strips.nc_moment_per_twist_rate,
+            strips.drag,
+            strips.downwash_per_twist,
+            strips.downwash_per_twist_rate,
+            strips.downwash_per_plunge_rate,
+            strips.rate_per_s * ones,
+            body.mass_kg_m * g,
+            body.offset_m,
+        ]
+        for lift, rate in zip(strips.lag_lift_coefficients(), strips.lag_rate, strict=True):
+            rows += [lift, rate * ones]
+        for lift, rate in zip(strips.gust_lift_coefficients(), strips.gust_rate, strict=True):
+            rows += [lift, rate * ones]
+        self.table = np.ascontiguousarray(np.vstack(rows))
+        self.ints = np.concatenate(
+            [[strips.n_lag, strips.n_gust, self.act_adr, self.gust_actuator_id], self.bodies]
+        ).astype(np.int64)
+        self.joints = np.ascontiguousarray(
+            np.vstack([self.jnt_ids, self.jnt_slot, self.jnt_dof]).astype(np.int64)
         )
-        self.lag = np.ascontiguousarray(
-            np.stack(
-                [strips.lag_lift_coefficients(), strips.lag_rate[:, None] * ones[None, :]],
-                axis=1,
-            )
-        )
-        self.gustc = np.ascontiguousarray(
-            np.stack(
-                [strips.gust_lift_coefficients(), strips.gust_rate[:, None] * ones[None, :]],
-                axis=1,
-            )
-        )
+        self._sums = np.zeros((n, 6))
         self._ukernel = _unsteady_kernel_numba if backend == "numba" else _unsteady_kernel_python
         self._uviews: tuple | None = None
         self._uviews_of: int | None = None
 
     def _ubind(self, d: mujoco.MjData) -> tuple:
-        if self._uviews_of != d._address:
-            sl = slice(self.act_adr, self.act_adr + self.act_num)
-            self._uviews = (
-                d.xpos,
-                d.xmat,
-                d.cvel,
-                d.subtree_com[self.root_body],
-                d.act[sl],
-                d.act_dot[sl],
-                d.xanchor,
-                d.xaxis,
-                d.qfrc_passive,
-                d.qfrc_spring,
-                d.qfrc_damper,
-                d.qfrc_gravcomp,
-                d.qfrc_fluid,
-            )
-            self._uviews_of = d._address
-        return self._uviews  # type: ignore[return-value]
+        self._uviews = (
+            d.xpos,
+            d.xmat,
+            d.cvel,
+            d.subtree_com[self.root_body],
+            self.ints,
+            self.joints,
+            self.table,
+            d.act,
+            d.act_dot,
+            d.xanchor,
+            d.xaxis,
+            d.qfrc_passive,
+            d.qfrc_spring,
+            d.qfrc_damper,
+            d.ctrl,
+        )
+        self._uviews_of = d._address
+        return self._uviews
 
     def _run(self, d: mujoco.MjData, rebuild: bool) -> None:
-        xpos, xmat, cvel, com, act, act_dot, xanchor, xaxis, qfrc, *base = self._ubind(d)
-        self._ukernel(
-            self.gust_at(d.time) + d.ctrl[self.gust_actuator_id],
-            xpos,
-            xmat,
-            cvel,
-            com,
-            self.bodies,
-            self.offset,
-            self.width,
-            self.ucoef,
-            self.lag,
-            self.gustc,
-            self.factor,
-            act,
-            act_dot,
-            xanchor,
-            xaxis,
-            self.jnt_slot,
-            self.jnt_ids,
-            self.jnt_dof,
-            qfrc,
-            base[0],
-            base[1],
-            base[2],
-            base[3],
-            rebuild,
-            self.state,
-            self._sum_f,
-            self._sum_t,
-        )
+        views = self._uviews if self._uviews_of == d._address else self._ubind(d)
+        gust = 0.0 if self.gust is None else float(self.gust(d.time))
+        self._ukernel(gust, *views, rebuild, self.state, self._sums)
         if self._moving_root:
             mujoco.mj_applyFT(
                 self.wm.model,
                 d,
-                self._sum_f[0],
-                self._sum_t[0],
+                self._sums[0, :3].copy(),
+                self._sums[0, 3:].copy(),
                 self._origin,
                 self.parent_body,
-                qfrc,
+                d.qfrc_passive,
             )
 
     def apply(self, d: mujoco.MjData) -> None:
         """Add the strip loads of the current state (activations included) to
         ``qfrc_passive`` (and write ``act_dot``); for use outside the pipeline (trim)."""
-        self._run(d, rebuild=False)
+        self._run(d, False)
 
     def act_dyn(self, d: mujoco.MjData) -> None:
         """The ``mjcb_act_dyn`` work: act_dot, and qfrc_passive rebuilt with the loads."""
-        self._run(d, rebuild=True)
+        self._run(d, True)
 
     def __call__(self, m: mujoco.MjModel, d: mujoco.MjData) -> None:
         if m._address == self._address:
