@@ -134,19 +134,92 @@ def _cli_args(*argv: str) -> argparse.Namespace:
     return parser.parse_args(list(argv))
 
 
+SUMMARY_KEYS = {
+    "divergence_speed_m_s",
+    "divergence_below_first_speed",
+    "flutter_speed_m_s",
+    "flutter_below_first_speed",
+    "flutter_omega_rad_s",
+    "flutter_reduced_frequency",
+    "tip_displacement_m",
+}
+
+
 def test_json_shape(capsys: pytest.CaptureFixture[str]) -> None:
     assert st.run_cli(_cli_args(str(GOLAND), "--json", "--model", "both")) == 0
-    out = json.loads(capsys.readouterr().out)
-    keys = {"divergence_speed_m_s", "flutter_speed_m_s", "flutter_omega_rad_s"}
+    captured = capsys.readouterr()
+    out = json.loads(captured.out)
     assert set(out) == {"modal", "mujoco"}
     for model in ("modal", "mujoco"):
-        assert set(out[model]) == keys
-        assert out[model] == pytest.approx(_result("goland", model).summary(), rel=1e-12)
+        res = _result("goland", model)
+        for key, value in res.summary().items():
+            if isinstance(value, float):
+                assert out[model][key] == pytest.approx(value, rel=1e-12)
+            else:
+                assert out[model][key] == value
+        assert out[model]["theory"] == "quasi_steady" and out[model]["rho_kg_m3"] == 1.225
+        sweep = out[model]["sweep"]
+        assert sweep["speeds_m_s"] == pytest.approx(res.sweep.speeds_m_s.tolist())
+        # every branch, one of each conjugate pair, with its values at every speed
+        assert len(sweep["branches"]) == res.sweep.upper_branches().size
+        torsion = next(b for b in sweep["branches"] if b["label"] == "torsion 1")
+        assert len(torsion["zeta"]) == len(sweep["speeds_m_s"])
+        assert torsion["omega_rad_s"][0] == pytest.approx(95.7, rel=1e-2)  # docs/stability.md
+        # quasi-steady flutter at k = 89.5 * 0.914 / 68.5 = 1.19 > 0.1: a warning
+        k = out[model]["flutter_reduced_frequency"]
+        assert k == pytest.approx(res.flutter.omega_rad_s * 0.9144 / res.flutter.speed_m_s)
+        assert any("k = 1.19" in w for w in out[model]["warnings"])
+    assert "outside the quasi-steady model's range" in captured.err
     # a range below both critical speeds: null, and only the requested model
     args = _cli_args(str(GOLAND), "--json", "--model", "modal", "--speeds", "10:40:10")
     assert st.run_cli(args) == 0
     out = json.loads(capsys.readouterr().out)
-    assert out == {"modal": dict.fromkeys(keys)}
+    assert set(out) == {"modal"}
+    assert {k: out["modal"][k] for k in SUMMARY_KEYS} == {
+        **dict.fromkeys(SUMMARY_KEYS),
+        "divergence_below_first_speed": False,
+        "flutter_below_first_speed": False,
+    }
+
+
+def test_unstable_from_the_first_speed_is_a_result(capsys) -> None:
+    """Quasi-steady Goland at 70-80 m/s (above its 68.5 m/s flutter speed): reported, not
+    refused."""
+    res = st.analyze(load_wing(GOLAND), [70.0, 80.0], "modal")
+    assert res.flutter.below_first_speed and res.flutter.speed_m_s == 70.0
+    assert res.summary()["flutter_speed_m_s"] is None
+    assert res.summary()["flutter_below_first_speed"] is True
+    assert any("below the sweep" in w for w in res.warnings())
+    assert st.run_cli(_cli_args(str(GOLAND), "--model", "modal", "--speeds", "70:80:10")) == 0
+    assert "below the first speed" in capsys.readouterr().out
+
+
+def test_density_options(capsys) -> None:
+    """--altitude-m gives the ISA density (ISO 2533: 0.08891 kg/m^3 at 20 km), --rho a
+    given one; the flutter speed scales as expected with ρ on a wing without structural
+    damping: quasi-steady flutter at fixed k has q_F fixed, so V_F ∝ ρ^(-1/2) only if
+    the mass ratio does not matter, which it does: here just check the density is used."""
+    from avc_mj.config.aero import isa_density
+
+    assert isa_density(0.0) == pytest.approx(1.2250, abs=1e-4)
+    assert isa_density(11000.0) == pytest.approx(0.36480, abs=1e-5)
+    assert isa_density(20000.0) == pytest.approx(0.08891, abs=1e-5)
+    args = _cli_args(
+        str(GOLAND), "--json", "--model", "modal", "--speeds", "10:20:10", "--altitude-m", "20000"
+    )
+    assert st.run_cli(args) == 0
+    assert json.loads(capsys.readouterr().out)["modal"]["rho_kg_m3"] == pytest.approx(
+        0.08891, abs=1e-5
+    )
+    args = _cli_args(
+        str(GOLAND), "--json", "--model", "modal", "--speeds", "10:20:10", "--rho", "0.5"
+    )
+    assert st.run_cli(args) == 0
+    assert json.loads(capsys.readouterr().out)["modal"]["rho_kg_m3"] == 0.5
+    with pytest.raises(ArgumentError):
+        isa_density(40000.0)
+    with pytest.raises(SystemExit):
+        _cli_args(str(GOLAND), "--rho", "1", "--altitude-m", "0")
 
 
 def test_plot_and_table(tmp_path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -183,9 +256,50 @@ def test_default_sweep() -> None:
         (lambda: st.make_system(load_wing(GOLAND), "finite_elements"), ArgumentError),
         (lambda: st.ModalSystem(load_wing(GOLAND), n_bending=0), ArgumentError),
         (lambda: st.modal_eigs(load_wing(WINGS / "thesis_beam.toml"), 10.0), ConfigError),
-        (lambda: st.flutter_speed(load_wing(GOLAND), [70.0, 80.0]), ArgumentError),
+        (lambda: st.make_system(load_wing(GOLAND), "mujoco", method="pk"), ArgumentError),
+        (lambda: st.make_system(load_wing(GOLAND), theory="potential"), ArgumentError),
+        (lambda: st.make_system(load_wing(GOLAND), rho_kg_m3=-1.0), ArgumentError),
     ],
 )
 def test_bad_input_raises_a_project_error(call, error) -> None:
     with pytest.raises(error):
         call()
+
+
+def test_goland_unsteady_both_models_and_pk(capsys) -> None:
+    """Goland as shipped, unsteady theory: time-domain flutter of both models within 1 % of
+    the Theodorsen p-k value 136.95 m/s at 70.0 rad/s (frequency within 2 %), the p-k CLI
+    within 0.3 %, divergence unchanged at 252.28 m/s (a static result)."""
+    speeds = [120.0, 140.0, 240.0, 260.0]
+    for model in ("modal", "mujoco"):
+        options = {"n_bending": 4, "n_torsion": 4} if model == "modal" else {}
+        res = st.analyze(load_wing(GOLAND), speeds, model, 1e-3, theory="unsteady", **options)
+        print(
+            f"{model}: flutter {res.flutter.speed_m_s:.3f} m/s at {res.flutter.omega_rad_s:.3f}"
+            f" rad/s, divergence {res.divergence.speed_m_s:.3f} m/s"
+        )
+        assert res.flutter.speed_m_s == pytest.approx(136.95, rel=1e-2)
+        assert res.flutter.omega_rad_s == pytest.approx(70.0, rel=2e-2)
+        assert res.divergence.speed_m_s == pytest.approx(252.28, rel=5e-4)
+        assert res.theory == "unsteady" and not res.warnings()
+    print(capsys.readouterr().out)  # keep the numbers above in the -s output
+    args = _cli_args(
+        str(GOLAND),
+        "--json",
+        "--model",
+        "modal",
+        "--method",
+        "pk",
+        "--speeds",
+        "120:140:20",
+        "--bending-modes",
+        "4",
+        "--torsion-modes",
+        "4",
+        "--resolution",
+        "1e-3",
+    )
+    assert st.run_cli(args) == 0
+    out = json.loads(capsys.readouterr().out)["modal"]
+    assert out["flutter_speed_m_s"] == pytest.approx(136.95, rel=3e-3)
+    assert out["sweep"]["method"] == "pk"

@@ -15,33 +15,43 @@ Both are linearised about the undeformed wing at zero lift: the steady terms of 
 ``[aero]`` table (incidence, ``cl0``, ``alpha_0``, ``cm0_ac``, aileron deflection) are set to
 zero, so that the undeformed wing is an equilibrium of the MuJoCo model too; the drag
 ``cd0`` is kept (it keeps that equilibrium and, in MuJoCo only, couples flap and twist).
+With a :class:`Preload` (tip dead load, root angle of attack, gravity) the MuJoCo wing is
+linearised about its static aeroelastic equilibrium at each speed instead
+(:func:`avc_mj.mj.unsteady.deformed_equilibrium`); the modal model stays linear about the
+undeformed wing. Either theory (``[aero] theory``, overridable); the modal model can also be
+solved by the p-k method (:mod:`avc_mj.analysis.pk`, ``method="pk"``).
 
 An indicator per instability is positive when unstable: flutter, the largest real part of
 an oscillatory eigenvalue; divergence, ``-det(I + K⁻¹ K_aero)`` for the modal model and the
 largest real eigenvalue of A for MuJoCo. The first sign change along the sweep brackets the
-critical speed, which :func:`scipy.optimize.bisect` then refines to ``resolution_m_s``.
+critical speed, which :func:`scipy.optimize.bisect` then refines to ``resolution_m_s``; a
+sweep already unstable at its first speed reports that (``below_first_speed``).
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import math
-import os
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
-from pathlib import Path
+from dataclasses import dataclass, field, replace
 
+import mujoco
 import numpy as np
 import scipy.optimize
 
-from avc_mj.config.aero import AeroParams
-from avc_mj.config.wing import WingConfig, load_wing
+from avc_mj.config.aero import THEORIES, AeroParams
+from avc_mj.config.wing import WingConfig
 from avc_mj.core.errors import ArgumentError, ConfigError
 from avc_mj.modal.aero import aeroelastic_state_space, modal_aero
 from avc_mj.modal.model import ModalModel
+from avc_mj.physics.sections import WingSections
 
 MODELS = ("modal", "mujoco")
+#: Solution methods of the modal model: time-domain eigenvalues or the p-k method.
+METHODS = ("eig", "pk")
+#: Reduced frequency k = ω b / V above which quasi-steady strip theory is out of its range
+#: (a warning is issued for a quasi-steady flutter point beyond it; docs/stability.md).
+QUASI_STEADY_K_LIMIT = 0.1
 
 #: Assumed modes of the stability analysis. Measured truncation (docs/stability.md): on the
 #: shipped UAV wing (patch stiffness steps every 0.1 m) the flutter speed with 8 + 20 modes
@@ -65,17 +75,64 @@ _NO_EIGENVALUE = -1.0
 # ---------------------------------------------------------------------------------------
 
 
-def _aero_of(wing: WingConfig) -> AeroParams:
+@dataclass(frozen=True)
+class Preload:
+    """Static loads to linearise the MuJoCo wing about (all zero: the undeformed wing).
+
+    Attributes
+    ----------
+    tip_load_n : float
+        Vertical (world +z) dead load at the tip, N.
+    root_aoa_rad : float
+        Rigid angle of attack of the wing (the ``[aero]`` incidence), rad.
+    gravity_m_s2 : float
+        Gravity along −z, m/s² (e.g. :data:`avc_mj.config.aero.ISA_G0_M_S2`).
+    """
+
+    tip_load_n: float = 0.0
+    root_aoa_rad: float = 0.0
+    gravity_m_s2: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("tip_load_n", "root_aoa_rad", "gravity_m_s2"):
+            value = getattr(self, name)
+            if not (isinstance(value, int | float) and math.isfinite(value)):
+                raise ArgumentError(name, value, "a finite number")
+        if self.gravity_m_s2 < 0.0:
+            raise ArgumentError("gravity_m_s2", self.gravity_m_s2, ">= 0 (along -z)")
+
+    @property
+    def active(self) -> bool:
+        return bool(self.tip_load_n or self.root_aoa_rad or self.gravity_m_s2)
+
+
+def _aero_of(
+    wing: WingConfig,
+    theory: str | None = None,
+    rho_kg_m3: float | None = None,
+    root_aoa_rad: float = 0.0,
+) -> AeroParams:
     if wing.aero is None:
         raise ConfigError(wing.source, "aero", None, "an [aero] table (air density, lift slope)")
-    return replace(
+    params = replace(
         wing.aero,
-        root_incidence_rad=0.0,
+        root_incidence_rad=float(root_aoa_rad),
         zero_lift_angle_rad=0.0,
         cl0=0.0,
         cm0_ac=0.0,
         aileron=None,
     )
+    if theory is not None:
+        if theory not in THEORIES:
+            raise ArgumentError("theory", theory, f"one of {THEORIES}")
+        params = replace(params, theory=theory)
+    if rho_kg_m3 is not None:
+        if not (
+            isinstance(rho_kg_m3, int | float) and rho_kg_m3 > 0.0 and math.isfinite(rho_kg_m3)
+        ):
+            raise ArgumentError("rho_kg_m3", rho_kg_m3, "a density > 0, kg/m^3")
+        params = replace(params, rho_kg_m3=float(rho_kg_m3))
+    return params
 
 
 def _positive_int(name: str, value: int | None, allow_none: bool = False) -> None:
@@ -110,14 +167,37 @@ def real_root_indicator(eigenvalues: np.ndarray) -> float:
 
 
 class _System:
-    """Eigenvalues of one model against speed, memoised per speed."""
+    """Eigenvalues of one model against speed, memoised per speed.
+
+    ``theory`` and ``rho_kg_m3`` override the wing file's ``[aero]`` values.
+    """
 
     name = ""
+    method = "eig"
 
-    def __init__(self, wing: WingConfig) -> None:
+    def __init__(
+        self,
+        wing: WingConfig,
+        theory: str | None = None,
+        rho_kg_m3: float | None = None,
+        root_aoa_rad: float = 0.0,
+    ) -> None:
         self.wing = wing
-        self.params = _aero_of(wing)
+        self.params = _aero_of(wing, theory, rho_kg_m3, root_aoa_rad)
         self._memo: dict[float, np.ndarray] = {}
+        sections = WingSections(wing)
+        q = sections.quadrature
+        self.reference_semichord_m = float(
+            np.sum(q.weight_m * sections.arrays(q.s_m)["chord_m"]) / (2.0 * wing.span_m)
+        )
+
+    def tip_displacement_m(self, speed_m_s: float) -> float | None:
+        """Equilibrium tip displacement the model is linearised about (None: undeformed)."""
+        return None
+
+    def structural_modes(self) -> tuple[np.ndarray, list[str]]:
+        """Undamped structural frequencies (rad/s, ascending) and their kinds."""
+        raise NotImplementedError
 
     def params_at(self, speed_m_s: float) -> AeroParams:
         return replace(self.params, speed_m_s=float(speed_m_s))
@@ -149,14 +229,23 @@ class ModalSystem(_System):
         wing: WingConfig,
         n_bending: int = DEFAULT_BENDING_MODES,
         n_torsion: int = DEFAULT_TORSION_MODES,
+        theory: str | None = None,
+        rho_kg_m3: float | None = None,
     ) -> None:
-        super().__init__(wing)
+        super().__init__(wing, theory, rho_kg_m3)
         _positive_int("n_bending", n_bending)
         _positive_int("n_torsion", n_torsion)
         self.model = ModalModel(wing, n_bending, n_torsion)
 
     def _state_matrix(self, speed_m_s: float) -> np.ndarray:
         return aeroelastic_state_space(self.model, self.params_at(speed_m_s)).A
+
+    def structural_modes(self) -> tuple[np.ndarray, list[str]]:
+        """Modes named after the family holding most of their kinetic energy."""
+        mm = self.model
+        idx = {"bending": np.arange(mm.nb), "torsion": np.arange(mm.nb, mm.n)}
+        omega = np.array([mo.omega_rad_s for mo in mm.modes])
+        return omega, [_dominant(mo.vector, mm.M, idx) for mo in mm.modes]
 
     def divergence_indicator(self, speed_m_s: float) -> float:
         """``-det(I + K⁻¹ K_aero)``: −1 at V = 0, positive once K + K_aero is singular."""
@@ -165,29 +254,108 @@ class ModalSystem(_System):
         return -float(np.linalg.det(np.linalg.solve(k, k + k_aero)))
 
 
+class PkModalSystem(ModalSystem):
+    """The modal model solved by the p-k method (:class:`avc_mj.analysis.pk.PkSystem`):
+    one root per structural mode; unsteady theory whatever the file says."""
+
+    method = "pk"
+
+    def __init__(
+        self,
+        wing: WingConfig,
+        n_bending: int = DEFAULT_BENDING_MODES,
+        n_torsion: int = DEFAULT_TORSION_MODES,
+        rho_kg_m3: float | None = None,
+        c_function: str = "theodorsen",
+    ) -> None:
+        from avc_mj.analysis.pk import PkSystem
+
+        super().__init__(wing, n_bending, n_torsion, "unsteady", rho_kg_m3)
+        self.pk = PkSystem(wing, self.params, n_bending, n_torsion, c_function)
+        self.model = self.pk.model
+
+    def eigenvalues(self, speed_m_s: float) -> np.ndarray:
+        return self.pk.eigenvalues(speed_m_s)
+
+
 class MujocoSystem(_System):
-    """The MuJoCo wing, built once, linearised with the aerodynamic callback installed."""
+    """The MuJoCo wing, built once, linearised with the aerodynamic callback installed.
+
+    With a :class:`Preload` the wing is built with its gravity and linearised about the
+    static aeroelastic equilibrium at each speed (tip displacement: :meth:`tip_displacement_m`).
+    """
 
     name = "mujoco"
 
-    def __init__(self, wing: WingConfig, segments: int | None = None) -> None:
+    def __init__(
+        self,
+        wing: WingConfig,
+        segments: int | None = None,
+        theory: str | None = None,
+        rho_kg_m3: float | None = None,
+        preload: Preload | None = None,
+    ) -> None:
         from avc_mj.mj.build import build_wing
 
-        super().__init__(wing)
+        self.preload = preload or Preload()
+        if not isinstance(self.preload, Preload):
+            raise ArgumentError("preload", preload, "a Preload or None")
+        super().__init__(wing, theory, rho_kg_m3, self.preload.root_aoa_rad)
         _positive_int("segments", segments, allow_none=True)
-        self.wm = build_wing(wing, segments)  # compiled before any callback is installed
+        # compiled before any callback is installed
+        self.wm = build_wing(wing, segments, gravity_m_s2=self.preload.gravity_m_s2)
         if self.params.unsteady:
             from avc_mj.mj.unsteady import add_lag_states
 
             self.wm = add_lag_states(self.wm, self.params)
+        self._tip: dict[float, float] = {}
 
     def _state_matrix(self, speed_m_s: float) -> np.ndarray:
         from avc_mj.mj.aero_callback import installed, make_callback
         from avc_mj.mj.linearize import linearize
+        from avc_mj.mj.unsteady import deformed_equilibrium, with_tip_dead_load
 
         callback = make_callback(self.wm, self.params_at(speed_m_s))
+        if not self.preload.active:
+            with installed(callback):
+                return linearize(self.wm).A
+        callback = with_tip_dead_load(callback, self.preload.tip_load_n)
+        qpos, act = deformed_equilibrium(callback)
+        d = mujoco.MjData(self.wm.model)
+        d.qpos[:] = qpos
+        mujoco.mj_kinematics(self.wm.model, d)
+        self._tip[float(speed_m_s)] = float(d.site_xpos[self.wm.tip_site_id][2])
         with installed(callback):
-            return linearize(self.wm).A
+            return linearize(self.wm, qpos=qpos, act=act if self.wm.model.na else None).A
+
+    def tip_displacement_m(self, speed_m_s: float) -> float | None:
+        if not self.preload.active:
+            return None
+        self.eigenvalues(speed_m_s)
+        return self._tip[float(speed_m_s)]
+
+    def structural_modes(self) -> tuple[np.ndarray, list[str]]:
+        from avc_mj.mj.integrator import stiffness_and_mass
+        from avc_mj.mj.linearize import joint_modes
+
+        omega, vec = joint_modes(self.wm)
+        _, mass = stiffness_and_mass(self.wm.model)
+        groups = {
+            "bending": self.wm.flap_dof_adr,
+            "torsion": self.wm.twist_dof_adr,
+            "in-plane": self.wm.lag_dof_adr,
+        }
+        return omega, [_dominant(vec[:, k], mass, groups) for k in range(vec.shape[1])]
+
+
+def _dominant(vector: np.ndarray, mass: np.ndarray, groups: dict[str, np.ndarray]) -> str:
+    """The family (key of ``groups``: coordinate indices) with the largest share of the
+    mode's kinetic energy vᵀ M v (cross terms left out)."""
+    energy = {
+        kind: float(vector[i] @ mass[np.ix_(i, i)] @ vector[i]) if len(i) else 0.0
+        for kind, i in groups.items()
+    }
+    return max(energy, key=energy.get)
 
 
 def make_system(
@@ -197,12 +365,27 @@ def make_system(
     n_bending: int = DEFAULT_BENDING_MODES,
     n_torsion: int = DEFAULT_TORSION_MODES,
     segments: int | None = None,
+    theory: str | None = None,
+    rho_kg_m3: float | None = None,
+    method: str = "eig",
+    c_function: str = "theodorsen",
+    preload: Preload | None = None,
 ) -> ModalSystem | MujocoSystem:
-    """The eigenvalue system of ``model`` ("modal" or "mujoco") for ``wing``."""
+    """The eigenvalue system of ``model`` ("modal" or "mujoco") for ``wing``.
+
+    ``method="pk"`` (modal only): the p-k method with ``c_function`` ("theodorsen" exact,
+    "jones"); ``preload`` (MuJoCo only): linearise about the deformed equilibrium.
+    """
+    if method not in METHODS:
+        raise ArgumentError("method", method, f"one of {METHODS}")
     if model == "modal":
-        return ModalSystem(wing, n_bending, n_torsion)
+        if method == "pk":
+            return PkModalSystem(wing, n_bending, n_torsion, rho_kg_m3, c_function)
+        return ModalSystem(wing, n_bending, n_torsion, theory, rho_kg_m3)
     if model == "mujoco":
-        return MujocoSystem(wing, segments)
+        if method == "pk":
+            raise ArgumentError("method", method, "'eig' for the MuJoCo model (p-k is modal)")
+        return MujocoSystem(wing, segments, theory, rho_kg_m3, preload)
     raise ArgumentError("model", model, f"one of {MODELS}")
 
 
@@ -266,6 +449,13 @@ class Sweep:
         Column k is one branch followed by continuity (:func:`track_branches`).
     flutter_indicator, divergence_indicator : ndarray (n_speeds,)
         The indicators at each speed (positive: unstable).
+    labels : list of str
+        Per branch: the structural mode it starts from at the first speed ("torsion 1",
+        "bending 2", ...; conjugates end in "*"), else "real k" / "aero k" (a real root).
+    tip_displacement_m : ndarray (n_speeds,) or None
+        Equilibrium tip displacement at each speed (preloaded MuJoCo wing only).
+    method : str
+        "eig" or "pk".
     """
 
     model: str
@@ -273,6 +463,9 @@ class Sweep:
     eigenvalues: np.ndarray
     flutter_indicator: np.ndarray
     divergence_indicator: np.ndarray
+    labels: list[str] = field(default_factory=list)
+    tip_displacement_m: np.ndarray | None = None
+    method: str = "eig"
 
     @property
     def damping_ratio(self) -> np.ndarray:
@@ -297,6 +490,72 @@ class Sweep:
         peak = lam[np.argmax(lam.real, axis=0), np.arange(lam.shape[1])]
         return np.flatnonzero((peak.real > 0.0) & (peak.imag >= 0.0))
 
+    def upper_branches(self) -> np.ndarray:
+        """Branches with Im λ >= 0 at the first speed (one of each conjugate pair)."""
+        return np.flatnonzero(self.eigenvalues[0].imag >= 0.0)
+
+    def to_json(self) -> dict:
+        """The whole sweep: speeds, and per branch (one of each conjugate pair) its label,
+        eigenvalue (re, im), ζ, ω = Im λ and kind ("oscillatory" / "real") at each speed."""
+        out: dict = {"method": self.method, "speeds_m_s": self.speeds_m_s.tolist()}
+        if self.tip_displacement_m is not None:
+            out["tip_displacement_m"] = self.tip_displacement_m.tolist()
+        branches = []
+        for k in self.upper_branches():
+            lam = self.eigenvalues[:, k]
+            branches.append(
+                {
+                    "label": self.labels[k] if self.labels else f"branch {k}",
+                    "eigenvalue_re": lam.real.tolist(),
+                    "eigenvalue_im": lam.imag.tolist(),
+                    "zeta": self.damping_ratio[:, k].tolist(),
+                    "omega_rad_s": lam.imag.tolist(),
+                    "kind": ["oscillatory" if o else "real" for o in _is_oscillatory(lam).tolist()],
+                }
+            )
+        out["branches"] = branches
+        return out
+
+
+def branch_labels(system: _System, first_row: np.ndarray) -> list[str]:
+    """Name each branch after the structural mode nearest to it at the first speed.
+
+    Oscillatory eigenvalues with Im λ > 0 are paired with the undamped structural modes by
+    the assignment of least total |log(|λ| / ω)| (:func:`scipy.optimize.linear_sum_assignment`);
+    a mode is "<kind> <rank>" (rank among the modes of its kind); conjugates get "*"; real
+    roots are "real k".
+    """
+    omega, kinds = system.structural_modes()
+    rank: dict[str, int] = {}
+    names = []
+    for kind in kinds:
+        rank[kind] = rank.get(kind, 0) + 1
+        names.append(f"{kind} {rank[kind]}")
+    lam = np.asarray(first_row)
+    labels = [""] * lam.size
+    upper = np.flatnonzero(_is_oscillatory(lam) & (lam.imag > 0))
+    if upper.size and omega.size:
+        cost = np.abs(
+            np.log(np.abs(lam[upper])[:, None] / np.maximum(omega[None, :], np.finfo(float).tiny))
+        )
+        i, j = scipy.optimize.linear_sum_assignment(cost)
+        for a, b in zip(i, j, strict=True):
+            labels[upper[a]] = names[b]
+    n_real = 0
+    for k in range(lam.size):
+        if labels[k]:
+            continue
+        if _is_oscillatory(lam[k : k + 1])[0]:
+            if lam[k].imag > 0:
+                labels[k] = f"oscillatory {k}"
+            else:  # the conjugate partner of an upper branch
+                partner = np.argmin(np.abs(lam - np.conj(lam[k])))
+                labels[k] = (labels[partner] or f"oscillatory {partner}") + "*"
+        else:
+            n_real += 1
+            labels[k] = f"real {n_real}"
+    return labels
+
 
 def check_speeds(speeds_m_s: Sequence[float] | np.ndarray) -> np.ndarray:
     """Validate a sweep: a 1-D increasing array of >= 2 finite speeds >= 0 (m/s)."""
@@ -317,34 +576,37 @@ def default_speeds(wing: WingConfig, points: int = DEFAULT_SWEEP_POINTS) -> np.n
     return np.linspace(lo * speed, hi * speed, points)
 
 
-def _system_of(
-    wing_or_system: WingConfig | ModalSystem | MujocoSystem, model: str, **options: int | None
-) -> ModalSystem | MujocoSystem:
+def _system_of(wing_or_system: WingConfig | _System, model: str, **options) -> _System:
     if isinstance(wing_or_system, _System):
         return wing_or_system
     return make_system(wing_or_system, model, **options)
 
 
 def sweep(
-    wing: WingConfig | ModalSystem | MujocoSystem,
+    wing: WingConfig | _System,
     speeds_m_s: Sequence[float] | np.ndarray | None = None,
     model: str = "modal",
-    **options: int | None,
+    **options,
 ) -> Sweep:
     """Eigenvalues at each speed (default :func:`default_speeds`), tracked per branch.
 
-    ``wing`` may be a :class:`WingConfig` (a system is made with ``model`` and ``options``:
-    ``n_bending``, ``n_torsion``, ``segments``) or an existing system.
+    ``wing`` may be a :class:`WingConfig` (a system is made with ``model`` and ``options``,
+    see :func:`make_system`) or an existing system.
     """
     system = _system_of(wing, model, **options)
     v = default_speeds(system.wing) if speeds_m_s is None else check_speeds(speeds_m_s)
     rows = [system.eigenvalues(s) for s in v]
+    tracked = track_branches(rows)
+    tips = [system.tip_displacement_m(s) for s in v]
     return Sweep(
         model=system.name,
         speeds_m_s=v,
-        eigenvalues=track_branches(rows),
+        eigenvalues=tracked,
         flutter_indicator=np.array([flutter_indicator(r) for r in rows]),
         divergence_indicator=np.array([system.divergence_indicator(s) for s in v]),
+        labels=branch_labels(system, tracked[0]),
+        tip_displacement_m=None if tips[0] is None else np.array(tips, dtype=float),
+        method=system.method,
     )
 
 
@@ -362,13 +624,20 @@ class Crossing:
     kind : str
         "divergence" or "flutter".
     speed_m_s : float
-        Bisected critical speed; the sign change lies within ``resolution_m_s`` of it.
+        Bisected critical speed; the sign change lies within ``resolution_m_s`` of it. When
+        ``below_first_speed``: the first speed of the sweep (an upper bound).
     omega_rad_s : float
         Im λ of the critical eigenvalue there (0 for divergence).
     eigenvalue : complex
         The critical eigenvalue at ``speed_m_s``.
     resolution_m_s : float
         Bisection tolerance.
+    reduced_frequency : float
+        k = ω b / V, b the span-averaged semichord.
+    below_first_speed : bool
+        The model is already unstable at the sweep's first speed: the crossing lies below it.
+    tip_displacement_m : float or None
+        Equilibrium tip displacement there (preloaded MuJoCo wing), else None.
     """
 
     kind: str
@@ -376,15 +645,22 @@ class Crossing:
     omega_rad_s: float
     eigenvalue: complex
     resolution_m_s: float
+    reduced_frequency: float = 0.0
+    below_first_speed: bool = False
+    tip_displacement_m: float | None = None
 
 
 def find_crossing(
-    system: ModalSystem | MujocoSystem,
+    system: _System,
     result: Sweep,
     kind: str,
     resolution_m_s: float = DEFAULT_RESOLUTION_M_S,
 ) -> Crossing | None:
-    """Refine the first unstable bracket of ``result`` by bisection; None if none."""
+    """Refine the first unstable bracket of ``result`` by bisection; None if none.
+
+    A sweep already unstable at its first speed gives a crossing with
+    ``below_first_speed = True`` at that speed (no bisection).
+    """
     if kind not in ("divergence", "flutter"):
         raise ArgumentError("kind", kind, "'divergence' or 'flutter'")
     if not (resolution_m_s > 0.0 and math.isfinite(resolution_m_s)):
@@ -396,18 +672,25 @@ def find_crossing(
         return None
     i = int(unstable[0])
     v = result.speeds_m_s
-    if i == 0:
-        raise ArgumentError(
-            "speeds",
-            float(v[0]),
-            f"a sweep starting below the {kind} speed (the {system.name} model is already "
-            f"unstable at {v[0]:g} m/s)",
-        )
     f = system.flutter_indicator if flutter else system.divergence_indicator
-    speed = float(scipy.optimize.bisect(f, v[i - 1], v[i], xtol=resolution_m_s))
+    if i == 0:
+        speed = float(v[0])
+    else:
+        speed = float(scipy.optimize.bisect(f, v[i - 1], v[i], xtol=resolution_m_s))
     lam = _critical(system.eigenvalues(speed), oscillatory=flutter)
     lam = complex(0.0) if lam is None else lam
-    return Crossing(kind, speed, abs(lam.imag) if flutter else 0.0, lam, resolution_m_s)
+    omega = abs(lam.imag) if flutter else 0.0
+    k = omega * system.reference_semichord_m / speed if speed > 0.0 else math.inf
+    return Crossing(
+        kind,
+        speed,
+        omega,
+        lam,
+        resolution_m_s,
+        reduced_frequency=k,
+        below_first_speed=i == 0,
+        tip_displacement_m=system.tip_displacement_m(speed),
+    )
 
 
 @dataclass(frozen=True)
@@ -417,22 +700,76 @@ class StabilityResult:
     sweep: Sweep
     divergence: Crossing | None
     flutter: Crossing | None
+    theory: str = "quasi_steady"
+    rho_kg_m3: float | None = None
 
-    def summary(self) -> dict[str, float | None]:
-        """The JSON record: divergence and flutter speed (m/s), flutter frequency (rad/s)."""
+    def summary(self) -> dict[str, float | bool | None]:
+        """The JSON record of the critical points (None: not found in the range).
+
+        ``flutter_speed_m_s`` is None also when the sweep is unstable from its first speed;
+        then ``flutter_below_first_speed`` is True (likewise for divergence).
+        """
+        out: dict[str, float | bool | None] = {}
+        for c, name in ((self.divergence, "divergence"), (self.flutter, "flutter")):
+            found = c is not None and not c.below_first_speed
+            out[f"{name}_speed_m_s"] = c.speed_m_s if found else None
+            out[f"{name}_below_first_speed"] = bool(c is not None and c.below_first_speed)
+        f = (
+            self.flutter
+            if self.flutter is not None and not self.flutter.below_first_speed
+            else None
+        )
+        out["flutter_omega_rad_s"] = None if f is None else f.omega_rad_s
+        out["flutter_reduced_frequency"] = None if f is None else f.reduced_frequency
+        out["tip_displacement_m"] = None if f is None else f.tip_displacement_m
+        return out
+
+    def warnings(self) -> list[str]:
+        """A quasi-steady flutter point at k > :data:`QUASI_STEADY_K_LIMIT`; instability
+        from the first speed."""
+        out = []
+        f = self.flutter
+        if f is not None and f.below_first_speed:
+            out.append(
+                f"{self.sweep.model}: unstable (flutter) from the first speed "
+                f"{f.speed_m_s:g} m/s: the flutter speed lies below the sweep"
+            )
+        d = self.divergence
+        if d is not None and d.below_first_speed:
+            out.append(
+                f"{self.sweep.model}: a real root is unstable from the first speed "
+                f"{d.speed_m_s:g} m/s: divergence below the sweep"
+            )
+        if (
+            f is not None
+            and not f.below_first_speed
+            and self.theory == "quasi_steady"
+            and f.reduced_frequency > QUASI_STEADY_K_LIMIT
+        ):
+            out.append(
+                f"{self.sweep.model}: quasi-steady flutter point at k = {f.reduced_frequency:.3g}"
+                f" > {QUASI_STEADY_K_LIMIT:g}: outside the quasi-steady model's range "
+                "(use --theory unsteady or --method pk)"
+            )
+        return out
+
+    def to_json(self) -> dict:
+        """Summary, warnings, theory, density and the whole sweep (:meth:`Sweep.to_json`)."""
         return {
-            "divergence_speed_m_s": None if self.divergence is None else self.divergence.speed_m_s,
-            "flutter_speed_m_s": None if self.flutter is None else self.flutter.speed_m_s,
-            "flutter_omega_rad_s": None if self.flutter is None else self.flutter.omega_rad_s,
+            **self.summary(),
+            "theory": self.theory,
+            "rho_kg_m3": self.rho_kg_m3,
+            "warnings": self.warnings(),
+            "sweep": self.sweep.to_json(),
         }
 
 
 def analyze(
-    wing: WingConfig | ModalSystem | MujocoSystem,
+    wing: WingConfig | _System,
     speeds_m_s: Sequence[float] | np.ndarray | None = None,
     model: str = "modal",
     resolution_m_s: float = DEFAULT_RESOLUTION_M_S,
-    **options: int | None,
+    **options,
 ) -> StabilityResult:
     """Sweep, then bisect both the divergence and the flutter speed (see :func:`sweep`)."""
     system = _system_of(wing, model, **options)
@@ -441,15 +778,17 @@ def analyze(
         result,
         find_crossing(system, result, "divergence", resolution_m_s),
         find_crossing(system, result, "flutter", resolution_m_s),
+        theory=system.params.theory,
+        rho_kg_m3=system.params.rho_kg_m3,
     )
 
 
 def divergence_speed(
-    wing: WingConfig | ModalSystem | MujocoSystem,
+    wing: WingConfig | _System,
     speeds_m_s: Sequence[float] | np.ndarray | None = None,
     model: str = "modal",
     resolution_m_s: float = DEFAULT_RESOLUTION_M_S,
-    **options: int | None,
+    **options,
 ) -> Crossing | None:
     """Static divergence speed in the sweep's range (None if none), see the module doc."""
     system = _system_of(wing, model, **options)
@@ -457,11 +796,11 @@ def divergence_speed(
 
 
 def flutter_speed(
-    wing: WingConfig | ModalSystem | MujocoSystem,
+    wing: WingConfig | _System,
     speeds_m_s: Sequence[float] | np.ndarray | None = None,
     model: str = "modal",
     resolution_m_s: float = DEFAULT_RESOLUTION_M_S,
-    **options: int | None,
+    **options,
 ) -> Crossing | None:
     """First flutter speed in the sweep's range and its frequency (None if none)."""
     system = _system_of(wing, model, **options)
@@ -469,77 +808,15 @@ def flutter_speed(
 
 
 # ---------------------------------------------------------------------------------------
-# plot
+# plot and command line: avc_mj.analysis.stability_plot, avc_mj.cli.stability
 # ---------------------------------------------------------------------------------------
 
 
-def plot_stability(
-    path_png: str | os.PathLike,
-    results: dict[str, StabilityResult],
-    title: str = "",
-    branches: int = 6,
-    size_px: tuple[int, int] = (1000, 900),
-    dpi: float = 100.0,
-) -> Path:
-    """Damping ratio ζ and frequency Im λ against speed, models overlaid; PNG written atomically.
+def plot_stability(*args, **kwargs):
+    """See :func:`avc_mj.analysis.stability_plot.plot_stability`."""
+    from avc_mj.analysis.stability_plot import plot_stability as plot
 
-    ``results`` maps model name to result; each model shows its ``branches`` lowest
-    oscillatory branches (at the first speed) and every unstable branch, modal solid, MuJoCo
-    dashed, with the flutter and divergence speeds as vertical lines. A real root has
-    ζ = ±1 (−1 once it is positive: divergence).
-    """
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    from avc_mj.core.files import atomic_open
-
-    if not results:
-        raise ArgumentError("results", results, "at least one model's result")
-    fig = Figure(figsize=(size_px[0] / dpi, size_px[1] / dpi), dpi=dpi)
-    FigureCanvasAgg(fig)
-    ax_z, ax_w = fig.subplots(2, 1, sharex=True)
-    styles = {"modal": "-", "mujoco": "--"}
-    for m, (name, res) in enumerate(results.items()):
-        sw = res.sweep
-        ls = styles.get(name, ":")
-        shown = list(sw.lowest_branches(branches))
-        shown += [k for k in sw.unstable_branches() if k not in shown]
-        for rank, k in enumerate(shown):
-            label = f"{name} branch {rank + 1}"
-            color = f"C{rank % 10}"
-            ax_z.plot(sw.speeds_m_s, sw.damping_ratio[:, k], ls, color=color, label=label)
-            ax_w.plot(sw.speeds_m_s, sw.omega_rad_s[:, k], ls, color=color)
-        for crossing in (res.flutter, res.divergence):
-            if crossing is None:
-                continue
-            for ax in (ax_z, ax_w):
-                ax.axvline(crossing.speed_m_s, color="k", ls=ls, lw=0.8)
-            ax_w.annotate(
-                f"{crossing.kind} ({name}) {crossing.speed_m_s:.4g} m/s",
-                (crossing.speed_m_s, 0.97),
-                xycoords=ax_w.get_xaxis_transform(),
-                rotation=90,
-                va="top",
-                ha="right" if m % 2 == 0 else "left",  # first model left of its line
-                fontsize="small",
-            )
-    ax_z.axhline(0.0, color="k", lw=0.5)
-    ax_z.set_ylabel("damping ratio ζ = −Re λ/|λ|  (g = 2ζ)")
-    ax_w.set_ylabel("frequency Im λ [rad/s]")
-    ax_w.set_xlabel("flight speed V [m/s]")
-    ax_z.set_title(title or "aeroelastic eigenvalues (quasi-steady strip theory)")
-    for ax in (ax_z, ax_w):
-        ax.grid(True, alpha=0.3)
-    ax_z.legend(loc="best", fontsize="x-small", ncol=2)
-    fig.tight_layout()
-    with atomic_open(path_png, "wb") as fh:
-        fig.savefig(fh, format="png", dpi=dpi)
-    return Path(path_png)
-
-
-# ---------------------------------------------------------------------------------------
-# command line (wired by avc_mj.cli.main as `avc-mj stability`)
-# ---------------------------------------------------------------------------------------
+    return plot(*args, **kwargs)
 
 
 def parse_speeds(text: str) -> np.ndarray:
@@ -558,63 +835,14 @@ def parse_speeds(text: str) -> np.ndarray:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """Arguments of ``avc-mj stability``."""
-    parser.add_argument("wing", help="wing TOML file with an [aero] table")
-    parser.add_argument(
-        "--speeds", default=None, metavar="A:B:STEP", help="speed sweep, m/s (default 0.1 V..4 V)"
-    )
-    parser.add_argument("--model", choices=(*MODELS, "both"), default="both")
-    parser.add_argument("--json", action="store_true", help="print the critical speeds as JSON")
-    parser.add_argument("--plot", default=None, metavar="FILE.png", help="write a V-g/V-ω plot")
-    parser.add_argument("--bending-modes", type=int, default=DEFAULT_BENDING_MODES)
-    parser.add_argument("--torsion-modes", type=int, default=DEFAULT_TORSION_MODES)
-    parser.add_argument("--segments", type=int, default=None, help="MuJoCo segments (file's)")
-    parser.add_argument(
-        "--resolution", type=float, default=DEFAULT_RESOLUTION_M_S, help="bisection tolerance, m/s"
-    )
+    """Arguments of ``avc-mj stability`` (defined in :mod:`avc_mj.cli.stability`)."""
+    from avc_mj.cli.stability import add_arguments as add
 
-
-def _table(wing: WingConfig, name: str, res: StabilityResult, columns: int = 4) -> str:
-    sw = res.sweep
-    ks = sw.lowest_branches(columns)
-    head = f"{'V m/s':>9}" + "".join(
-        f"  {f'w{r + 1} rad/s':>10} {f'zeta{r + 1}':>8}" for r in range(len(ks))
-    )
-    lines = [f"wing: {wing.name}   model: {name}", head]
-    for i, v in enumerate(sw.speeds_m_s):
-        cells = "".join(
-            f"  {sw.omega_rad_s[i, k]:>10.4g} {sw.damping_ratio[i, k]:>8.4f}" for k in ks
-        )
-        lines.append(f"{v:>9.4g}{cells}")
-    s = res.summary()
-    div, flu, om = s["divergence_speed_m_s"], s["flutter_speed_m_s"], s["flutter_omega_rad_s"]
-    lines.append(f"divergence: {'none in range' if div is None else f'{div:.4f} m/s'}")
-    lines.append(
-        "flutter:    " + ("none in range" if flu is None else f"{flu:.4f} m/s at {om:.4f} rad/s")
-    )
-    return "\n".join(lines)
+    add(parser)
 
 
 def run_cli(args: argparse.Namespace) -> int:
-    """Run ``avc-mj stability`` (see :func:`add_arguments`); returns the exit status."""
-    wing = load_wing(args.wing)
-    speeds = parse_speeds(args.speeds) if args.speeds else default_speeds(wing)
-    names = MODELS if args.model == "both" else (args.model,)
-    options = {
-        "modal": {"n_bending": args.bending_modes, "n_torsion": args.torsion_modes},
-        "mujoco": {"segments": args.segments},
-    }
-    results = {
-        name: analyze(wing, speeds, name, args.resolution, **options[name]) for name in names
-    }
-    if args.plot:
-        plot_stability(args.plot, results, title=f"{wing.name}: aeroelastic eigenvalues")
-    if args.json:
-        print(json.dumps({name: res.summary() for name, res in results.items()}, indent=2))
-    elif args.plot:
-        for name, res in results.items():
-            print(f"{name}: {json.dumps(res.summary())}")
-        print(f"plot: {args.plot}")
-    else:
-        print("\n\n".join(_table(wing, name, res) for name, res in results.items()))
-    return 0
+    """Run ``avc-mj stability`` (:func:`avc_mj.cli.stability.run_cli`)."""
+    from avc_mj.cli.stability import run_cli as run
+
+    return run(args)

@@ -225,3 +225,50 @@ def read_aero_table(t: Table, span_m: float) -> AeroParams:
         theory=theory,
         apparent_mass=apparent,
     )
+
+
+# ---------------------------------------------------------------------------------------
+# the International Standard Atmosphere (ISO 2533:1975 / ICAO Doc 7488), 0 to 32 km
+# ---------------------------------------------------------------------------------------
+
+#: ISA sea-level pressure (Pa) and temperature (K), specific gas constant of air (J/(kg K))
+#: and standard gravity (m/s^2): ISO 2533:1975.
+ISA_P0_PA = 101325.0
+ISA_T0_K = 288.15
+ISA_R_J_KG_K = 287.05287
+ISA_G0_M_S2 = 9.80665
+#: ISA layers (geopotential altitude): (base altitude m, temperature lapse K/m), ISO 2533.
+ISA_LAYERS = ((0.0, -0.0065), (11000.0, 0.0), (20000.0, 0.001), (32000.0, None))
+#: Earth radius of the geopotential conversion h = r z / (r + z), m (ISO 2533).
+ISA_EARTH_RADIUS_M = 6356766.0
+
+
+def isa_density(altitude_m: float) -> float:
+    """ISA air density (kg/m^3) at a geometric altitude ``altitude_m`` (0 to 30 km).
+
+    The altitude is converted to geopotential altitude; then troposphere (lapse −6.5 K/km),
+    tropopause (isothermal from 11 km) and the lower stratosphere (+1 K/km from 20 km),
+    hydrostatic pressure layer by layer, ρ = p / (R T). Checks (ISO 2533 tables): 1.2250
+    at 0, 0.36480 at 11 km, 0.08891 at 20 km.
+    """
+    allowed = "a geometric altitude in [0, 30000] m (ISA)"
+    if (
+        not isinstance(altitude_m, numbers.Real)
+        or isinstance(altitude_m, bool)
+        or not math.isfinite(altitude_m)
+        or not 0.0 <= altitude_m <= 30000.0
+    ):
+        raise ArgumentError("altitude_m", altitude_m, allowed)
+    altitude_m = ISA_EARTH_RADIUS_M * altitude_m / (ISA_EARTH_RADIUS_M + altitude_m)
+    p, t = ISA_P0_PA, ISA_T0_K
+    for (base, lapse), (top, _) in zip(ISA_LAYERS[:-1], ISA_LAYERS[1:], strict=True):
+        dh = min(altitude_m, top) - base
+        if dh <= 0.0:
+            break
+        if lapse == 0.0:
+            p *= math.exp(-ISA_G0_M_S2 * dh / (ISA_R_J_KG_K * t))
+        else:
+            t_new = t + lapse * dh
+            p *= (t_new / t) ** (-ISA_G0_M_S2 / (ISA_R_J_KG_K * lapse))
+            t = t_new
+    return p / (ISA_R_J_KG_K * t)

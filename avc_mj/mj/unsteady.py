@@ -25,6 +25,7 @@ import mujoco
 import numpy as np
 
 from avc_mj.config.aero import AeroParams
+from avc_mj.core.errors import ArgumentError, AvcMjError
 from avc_mj.mj.aero_callback import GUST_ACTUATOR, LAG_ACTUATOR
 from avc_mj.mj.build import TRIANGLE_MARGIN, WingModel
 from avc_mj.physics.sections import WingSections
@@ -139,3 +140,152 @@ def add_lag_states(wm: WingModel, params: AeroParams) -> WingModel:
         spec.option.timestep = limit
     model = spec.compile()
     return replace(wm, spec=spec, model=model)
+
+
+# ---------------------------------------------------------------------------------------
+# a preloaded wing: vertical tip dead load, static aeroelastic equilibrium
+# ---------------------------------------------------------------------------------------
+
+
+def with_tip_dead_load(callback, tip_load_n: float):
+    """``callback`` (either theory) whose loads include a vertical dead load at the tip site.
+
+    The load (N, world +z) is applied with ``mj_applyFT`` at the tip site's current position
+    each time the callback runs, so a linearisation sees its geometric stiffness (a constant
+    ``qfrc_applied`` or ``xfrc_applied`` would not follow the tip). Returns a new object of
+    a subclass of the callback's class.
+    """
+    from avc_mj.mj.aero_callback import UnsteadyAeroCallback
+
+    if not np.isfinite(tip_load_n):
+        raise ArgumentError("tip_load_n", tip_load_n, "a finite force, N")
+    base = type(callback)
+    wm = callback.wm
+    force = np.array([0.0, 0.0, float(tip_load_n)])
+    torque = np.zeros(3)
+    tip_body = int(wm.model.site_bodyid[wm.tip_site_id])
+
+    def dead_load(self, d: mujoco.MjData) -> None:
+        if force[2] != 0.0:
+            point = d.site_xpos[wm.tip_site_id].copy()
+            mujoco.mj_applyFT(wm.model, d, force, torque, point, tip_body, d.qfrc_passive)
+
+    methods: dict = {}
+
+    def apply(self, d: mujoco.MjData) -> None:
+        base.apply(self, d)
+        dead_load(self, d)
+
+    methods["apply"] = apply
+    if issubclass(base, UnsteadyAeroCallback):
+
+        def act_dyn(self, d: mujoco.MjData) -> None:
+            base.act_dyn(self, d)
+            dead_load(self, d)
+
+        methods["act_dyn"] = act_dyn
+    cls = type(f"{base.__name__}WithTipLoad", (base,), methods)
+    out = object.__new__(cls)
+    out.__dict__.update(callback.__dict__)
+    out.tip_dead_load_n = float(tip_load_n)
+    return out
+
+
+def _residual(cb, d: mujoco.MjData, qpos: np.ndarray) -> np.ndarray:
+    """Generalized force at rest (springs, gravity, strip loads, dead load) at ``qpos``; lag
+    states at their steady values."""
+    from avc_mj.mj.aero_callback import UnsteadyAeroCallback
+
+    m = cb.wm.model
+    d.qpos[:] = qpos
+    d.qvel[:] = 0.0
+    d.act[:] = 0.0
+    mujoco.mj_forward(m, d)
+    if isinstance(cb, UnsteadyAeroCallback):
+        cb.start_at_rest(d)
+        mujoco.mj_forward(m, d)
+    if isinstance(cb, UnsteadyAeroCallback):
+        cb.act_dyn(d)  # qfrc_passive = spring + damper + strip loads (+ dead load)
+    else:
+        cb.apply(d)  # adds the strip loads (+ dead load) to spring + damper
+    return d.qfrc_passive - d.qfrc_bias + d.qfrc_actuator
+
+
+def deformed_equilibrium(
+    cb, *, tol_rad: float = 1e-10, max_iter: int = 30, step_rad: float = 1e-7, ramps: int = 6
+) -> tuple[np.ndarray, np.ndarray]:
+    """Static aeroelastic equilibrium of the wing under its loads and gravity.
+
+    Newton's method on the generalized force at rest (finite-difference Jacobian), with the
+    lag states at their steady values (so the static loads are the quasi-steady ones); if
+    Newton fails the loads and gravity are ramped in ``ramps`` halvings (continuation).
+    ``cb`` must not be installed (it is called directly).
+
+    Returns
+    -------
+    qpos, act : ndarray
+        Equilibrium joint angles and activations.
+    """
+    m = cb.wm.model
+    d = mujoco.MjData(m)
+    q = m.qpos0.copy()
+    gravity = m.opt.gravity.copy()
+    params = cb.params
+    load = getattr(cb, "tip_dead_load_n", 0.0)
+    fractions = [1.0]
+    for _ in range(ramps):
+        try:
+            for frac in fractions:
+                m.opt.gravity[:] = frac * gravity
+                _scale(cb, params, frac, load)
+                q = _newton(cb, d, q, tol_rad, max_iter, step_rad)
+            break
+        except AvcMjError:
+            n = 2 * len(fractions)
+            fractions = [(i + 1) / n for i in range(n)]
+            q = m.qpos0.copy()
+        finally:
+            m.opt.gravity[:] = gravity
+            _scale(cb, params, 1.0, load)
+    else:
+        raise AvcMjError(
+            f"no static aeroelastic equilibrium for '{cb.wm.wing.name}' at "
+            f"{params.speed_m_s:g} m/s (load continuation in {len(fractions)} steps failed)"
+        )
+    _residual(cb, d, q)
+    return q, d.act.copy()
+
+
+def _scale(cb, params: AeroParams, frac: float, load: float) -> None:
+    """Scale the constant strip loads and the dead load by ``frac`` (load continuation)."""
+    if hasattr(cb, "tip_dead_load_n"):
+        cb.tip_dead_load_n = frac * load
+    table = getattr(cb, "table", None)
+    if table is not None:  # unsteady: rows L0 and M0 of the kernel table
+        if not hasattr(cb, "_table_full"):
+            cb._table_full = table.copy()
+        for row in (3, 6, 14):  # L0, M0 and the added mass's weight compensation
+            table[row] = frac * cb._table_full[row]
+    else:
+        if not hasattr(cb, "_coef_full"):
+            cb._coef_full = cb.coef.copy()
+        cb.coef[0] = frac * cb._coef_full[0]
+        cb.coef[5] = frac * cb._coef_full[5]
+
+
+def _newton(cb, d, q, tol_rad, max_iter, step_rad) -> np.ndarray:
+    nv = cb.wm.model.nv
+    for _ in range(max_iter):
+        r0 = _residual(cb, d, q)
+        J = np.empty((nv, nv))
+        for i in range(nv):
+            qi = q.copy()
+            qi[i] += step_rad
+            J[:, i] = (_residual(cb, d, qi) - r0) / step_rad
+        step = np.linalg.solve(J, -r0)
+        if not np.all(np.isfinite(step)) or np.abs(step).max() > 1.0:
+            raise AvcMjError("Newton step too large")
+        q = q + step
+        if np.abs(step).max() < tol_rad:
+            return q
+    raise AvcMjError("Newton did not converge")
