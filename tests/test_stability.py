@@ -282,7 +282,8 @@ def test_goland_unsteady_both_models_and_pk(capsys) -> None:
         assert res.flutter.omega_rad_s == pytest.approx(70.0, rel=2e-2)
         assert res.divergence.speed_m_s == pytest.approx(252.28, rel=5e-4)
         assert res.theory == "unsteady" and not res.warnings()
-    print(capsys.readouterr().out)  # keep the numbers above in the -s output
+    with capsys.disabled():  # keep the numbers above in the -s output
+        print(capsys.readouterr().out)
     args = _cli_args(
         str(GOLAND),
         "--json",
