@@ -66,6 +66,11 @@ DEFAULT_SWEEP_POINTS = 40
 #: An eigenvalue counts as oscillatory when |Im λ| > this × max(|λ|, 1 s⁻¹) (numerical
 #: threshold: LAPACK returns real eigenvalues with Im = 0 exactly).
 COMPLEX_TOLERANCE = 1e-9
+#: An oscillatory eigenvalue counts as unstable when Re λ > this × |λ| (numerical threshold:
+#: the modes that no air load reaches, e.g. the in-plane modes of an undamped wing without
+#: drag, are neutral, and round-off puts their Re λ at ±1e-15 |λ|; the finite-difference
+#: linearisation of MuJoCo is good to ~1e-10 relative).
+NEUTRAL_TOLERANCE = 1e-8
 #: Indicator value when no eigenvalue of the kind exists (only its sign is ever used).
 _NO_EIGENVALUE = -1.0
 
@@ -151,13 +156,16 @@ def _critical(lam: np.ndarray, oscillatory: bool) -> complex | None:
     sel = lam[_is_oscillatory(lam) == oscillatory]
     if oscillatory:
         sel = sel[sel.imag > 0]
+        score = sel.real - NEUTRAL_TOLERANCE * np.abs(sel)
+        return complex(sel[np.argmax(score)]) if sel.size else None
     return complex(sel[np.argmax(sel.real)]) if sel.size else None
 
 
 def flutter_indicator(eigenvalues: np.ndarray) -> float:
-    """Largest real part of an oscillatory eigenvalue, 1/s (positive: flutter)."""
+    """Largest Re λ − :data:`NEUTRAL_TOLERANCE` |λ| of an oscillatory eigenvalue, 1/s
+    (positive: flutter)."""
     lam = _critical(np.asarray(eigenvalues, dtype=complex), oscillatory=True)
-    return _NO_EIGENVALUE if lam is None else lam.real
+    return _NO_EIGENVALUE if lam is None else lam.real - NEUTRAL_TOLERANCE * abs(lam)
 
 
 def real_root_indicator(eigenvalues: np.ndarray) -> float:
@@ -220,7 +228,13 @@ class _System:
 
 
 class ModalSystem(_System):
-    """The modal model (:class:`~avc_mj.modal.model.ModalModel`) with strip-theory matrices."""
+    """The modal model (:class:`~avc_mj.modal.model.ModalModel`) with strip-theory matrices.
+
+    The model is linear about the undeformed wing: a ``preload`` does not change its
+    eigenvalues; it only gives :meth:`tip_displacement_m`, the linear static tip deflection
+    (K + K_aero(V)) q = f, f the tip load, the steady lift of the root angle and the weight
+    (to set beside the MuJoCo chain's geometrically exact equilibrium).
+    """
 
     name = "modal"
 
@@ -231,11 +245,34 @@ class ModalSystem(_System):
         n_torsion: int = DEFAULT_TORSION_MODES,
         theory: str | None = None,
         rho_kg_m3: float | None = None,
+        preload: Preload | None = None,
     ) -> None:
-        super().__init__(wing, theory, rho_kg_m3)
+        self.preload = preload or Preload()
+        if not isinstance(self.preload, Preload):
+            raise ArgumentError("preload", preload, "a Preload or None")
+        super().__init__(wing, theory, rho_kg_m3, self.preload.root_aoa_rad)
         _positive_int("n_bending", n_bending)
         _positive_int("n_torsion", n_torsion)
         self.model = ModalModel(wing, n_bending, n_torsion)
+
+    def tip_displacement_m(self, speed_m_s: float) -> float | None:
+        if not self.preload.active:
+            return None
+        mm = self.model
+        aero = modal_aero(mm, self.params_at(speed_m_s))
+        s, w = mm.quad.s_m, mm.quad.weight_m
+        p = mm.section_arrays(s)
+        g = self.preload.gravity_m_s2
+        weight = np.concatenate(
+            [
+                -g * mm.bending_shapes(s) @ (w * p["mass_kg_m"]),
+                g * mm.torsion_shapes(s) @ (w * p["mass_kg_m"] * p["cg_offset_m"]),
+            ]
+        )
+        f = aero.steady_force + weight + mm.b_tip_force * self.preload.tip_load_n
+        q = np.linalg.solve(mm.K + aero.k_aero, f)
+        w_tip, _ = mm.displacement_maps(np.array([mm.span_m]))
+        return float(w_tip[0] @ q)
 
     def _state_matrix(self, speed_m_s: float) -> np.ndarray:
         return aeroelastic_state_space(self.model, self.params_at(speed_m_s)).A
@@ -267,10 +304,11 @@ class PkModalSystem(ModalSystem):
         n_torsion: int = DEFAULT_TORSION_MODES,
         rho_kg_m3: float | None = None,
         c_function: str = "theodorsen",
+        preload: Preload | None = None,
     ) -> None:
         from avc_mj.analysis.pk import PkSystem
 
-        super().__init__(wing, n_bending, n_torsion, "unsteady", rho_kg_m3)
+        super().__init__(wing, n_bending, n_torsion, "unsteady", rho_kg_m3, preload)
         self.pk = PkSystem(wing, self.params, n_bending, n_torsion, c_function)
         self.model = self.pk.model
 
@@ -374,14 +412,15 @@ def make_system(
     """The eigenvalue system of ``model`` ("modal" or "mujoco") for ``wing``.
 
     ``method="pk"`` (modal only): the p-k method with ``c_function`` ("theodorsen" exact,
-    "jones"); ``preload`` (MuJoCo only): linearise about the deformed equilibrium.
+    "jones"); ``preload``: MuJoCo is linearised about the deformed equilibrium, the modal
+    model reports its linear static tip deflection only.
     """
     if method not in METHODS:
         raise ArgumentError("method", method, f"one of {METHODS}")
     if model == "modal":
         if method == "pk":
-            return PkModalSystem(wing, n_bending, n_torsion, rho_kg_m3, c_function)
-        return ModalSystem(wing, n_bending, n_torsion, theory, rho_kg_m3)
+            return PkModalSystem(wing, n_bending, n_torsion, rho_kg_m3, c_function, preload)
+        return ModalSystem(wing, n_bending, n_torsion, theory, rho_kg_m3, preload)
     if model == "mujoco":
         if method == "pk":
             raise ArgumentError("method", method, "'eig' for the MuJoCo model (p-k is modal)")
@@ -675,9 +714,17 @@ def find_crossing(
     f = system.flutter_indicator if flutter else system.divergence_indicator
     if i == 0:
         speed = float(v[0])
+        lam = _critical(system.eigenvalues(speed), oscillatory=flutter)
     else:
         speed = float(scipy.optimize.bisect(f, v[i - 1], v[i], xtol=resolution_m_s))
-    lam = _critical(system.eigenvalues(speed), oscillatory=flutter)
+        # the critical eigenvalue is the one that is unstable just above: near the crossing
+        # the flutter root's Re λ is ~0 and a neutral mode could win the argmax at `speed`
+        above = min(speed + resolution_m_s, float(v[i]))
+        if f(above) <= 0.0:
+            above = float(v[i])
+        marker = _critical(system.eigenvalues(above), oscillatory=flutter)
+        here = np.asarray(system.eigenvalues(speed))
+        lam = None if marker is None else complex(here[np.argmin(np.abs(here - marker))])
     lam = complex(0.0) if lam is None else lam
     omega = abs(lam.imag) if flutter else 0.0
     k = omega * system.reference_semichord_m / speed if speed > 0.0 else math.inf

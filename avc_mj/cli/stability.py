@@ -139,6 +139,7 @@ def run_cli(args: argparse.Namespace) -> int:
             "n_torsion": args.torsion_modes,
             "method": args.method,
             "c_function": args.c_function,
+            "preload": preload,
         },
         "mujoco": {"segments": args.segments, "preload": preload},
     }
