@@ -41,7 +41,7 @@ import scipy.optimize
 
 from avc_mj.config.aero import THEORIES, AeroParams
 from avc_mj.config.wing import WingConfig
-from avc_mj.core.errors import ArgumentError, ConfigError
+from avc_mj.core.errors import ArgumentError, AvcMjError, ConfigError
 from avc_mj.modal.aero import aeroelastic_state_space, modal_aero
 from avc_mj.modal.model import ModalModel
 from avc_mj.physics.sections import WingSections
@@ -495,6 +495,9 @@ class Sweep:
         Equilibrium tip displacement at each speed (preloaded MuJoCo wing only).
     method : str
         "eig" or "pk".
+    no_equilibrium_from_m_s : float or None
+        Preloaded MuJoCo wing: the first speed without a static equilibrium (the sweep ends
+        before it), else None.
     """
 
     model: str
@@ -505,6 +508,7 @@ class Sweep:
     labels: list[str] = field(default_factory=list)
     tip_displacement_m: np.ndarray | None = None
     method: str = "eig"
+    no_equilibrium_from_m_s: float | None = None
 
     @property
     def damping_ratio(self) -> np.ndarray:
@@ -537,6 +541,8 @@ class Sweep:
         """The whole sweep: speeds, and per branch (one of each conjugate pair) its label,
         eigenvalue (re, im), ζ, ω = Im λ and kind ("oscillatory" / "real") at each speed."""
         out: dict = {"method": self.method, "speeds_m_s": self.speeds_m_s.tolist()}
+        if self.no_equilibrium_from_m_s is not None:
+            out["no_equilibrium_from_m_s"] = self.no_equilibrium_from_m_s
         if self.tip_displacement_m is not None:
             out["tip_displacement_m"] = self.tip_displacement_m.tolist()
         branches = []
@@ -630,11 +636,23 @@ def sweep(
     """Eigenvalues at each speed (default :func:`default_speeds`), tracked per branch.
 
     ``wing`` may be a :class:`WingConfig` (a system is made with ``model`` and ``options``,
-    see :func:`make_system`) or an existing system.
+    see :func:`make_system`) or an existing system. A preloaded MuJoCo wing that has no
+    static equilibrium from some speed on (it diverged statically) ends the sweep there
+    (``Sweep.no_equilibrium_from_m_s``); at least two speeds must remain.
     """
     system = _system_of(wing, model, **options)
     v = default_speeds(system.wing) if speeds_m_s is None else check_speeds(speeds_m_s)
-    rows = [system.eigenvalues(s) for s in v]
+    rows = []
+    lost = None
+    for speed in v:
+        try:
+            rows.append(system.eigenvalues(speed))
+        except AvcMjError:
+            if not getattr(system, "preload", Preload()).active or len(rows) < 2:
+                raise
+            lost = float(speed)
+            break
+    v = v[: len(rows)]
     tracked = track_branches(rows)
     tips = [system.tip_displacement_m(s) for s in v]
     return Sweep(
@@ -646,6 +664,7 @@ def sweep(
         labels=branch_labels(system, tracked[0]),
         tip_displacement_m=None if tips[0] is None else np.array(tips, dtype=float),
         method=system.method,
+        no_equilibrium_from_m_s=lost,
     )
 
 
@@ -780,6 +799,12 @@ class StabilityResult:
             out.append(
                 f"{self.sweep.model}: unstable (flutter) from the first speed "
                 f"{f.speed_m_s:g} m/s: the flutter speed lies below the sweep"
+            )
+        if self.sweep.no_equilibrium_from_m_s is not None:
+            out.append(
+                f"{self.sweep.model}: no static equilibrium from "
+                f"{self.sweep.no_equilibrium_from_m_s:g} m/s on (static divergence of the "
+                f"loaded wing); the sweep ends at {self.sweep.speeds_m_s[-1]:g} m/s"
             )
         d = self.divergence
         if d is not None and d.below_first_speed:
