@@ -304,3 +304,19 @@ def test_goland_unsteady_both_models_and_pk(capsys) -> None:
     out = json.loads(capsys.readouterr().out)["modal"]
     assert out["flutter_speed_m_s"] == pytest.approx(136.95, rel=3e-3)
     assert out["sweep"]["method"] == "pk"
+
+
+def test_cli_module_add_parser(capsys) -> None:
+    """avc_mj.cli.stability.add_parser wires the subcommand (for avc_mj.cli.main)."""
+    from avc_mj.cli import stability as cli
+
+    parser = argparse.ArgumentParser(prog="avc-mj")
+    cli.add_parser(parser.add_subparsers(dest="command"))
+    args = parser.parse_args(
+        ["stability", str(GOLAND), "--model", "modal", "--speeds", "60:80:10", "--json"]
+    )
+    assert args.func(args) == 0
+    out = json.loads(capsys.readouterr().out)["modal"]
+    assert out["flutter_speed_m_s"] == pytest.approx(
+        _result("goland", "modal").flutter.speed_m_s, abs=0.02
+    )

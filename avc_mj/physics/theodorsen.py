@@ -94,18 +94,19 @@ def kussner_exact(s: ArrayLike) -> FloatArray:
 
     The lift per unit gust relative to the leading edge has the transfer function
     H(k) = S(k) e^{−ik}; its step response is the causal sine transform
-    psi(s) = (2/pi) ∫_0^∞ Re H(k) sin(k s) / k dk (QUADPACK QAWF, scipy.integrate.quad).
+    psi(s) = (2/pi) ∫_0^∞ Re H(k) sin(k s) / k dk, evaluated as
+    1 + (2/pi) ∫_0^∞ (Re H(k) − 1) sin(k s) / k dk (∫ sin(ks)/k dk = pi/2; the integrand is
+    then bounded at k = 0) by QUADPACK's Fourier rule QAWF (scipy.integrate.quad).
     """
     ss = np.atleast_1d(np.asarray(s, dtype=float))
 
-    def re_h_over_k(k: float) -> float:
-        if k < 1e-12:
-            k = 1e-12
-        return float(np.real(sears(k) * np.exp(-1j * k))) / k
+    def integrand(k: float) -> float:
+        k = max(k, 1e-12)
+        return (float(np.real(sears(k) * np.exp(-1j * k))) - 1.0) / k
 
     out = np.zeros(ss.shape)
     for i, si in enumerate(ss):
         if si > 0.0:
-            val, _ = scipy.integrate.quad(re_h_over_k, 0.0, np.inf, weight="sin", wvar=si)
-            out[i] = 2.0 / np.pi * val
+            val, _ = scipy.integrate.quad(integrand, 0.0, np.inf, weight="sin", wvar=si, limlst=200)
+            out[i] = 1.0 + 2.0 / np.pi * val
     return out
