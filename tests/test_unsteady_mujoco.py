@@ -13,7 +13,7 @@ from conftest import WINGS
 
 from avc_mj.analysis import stability as st
 from avc_mj.config.tomlcheck import load_toml
-from avc_mj.config.wing import wing_from_dict
+from avc_mj.config.wing import load_wing, wing_from_dict
 from avc_mj.core.errors import AvcMjError
 from avc_mj.mj.aero_callback import (
     AeroCallback,
@@ -260,3 +260,64 @@ def test_numba_kernel_equals_python_kernel() -> None:
         cb.act_dyn(d)
         out.append(np.concatenate([d.qfrc_passive, d.act_dot]))
     assert out[0] == pytest.approx(out[1], rel=1e-13, abs=1e-13 * np.abs(out[1]).max())
+
+
+def test_apparent_mass_on_a_wing_with_lag_hinges_has_no_in_plane_part() -> None:
+    """With lag hinges the apparent mass is tendon armature along the strips' normal, span
+    and chord axes: at a bent state its kinetic energy is ½ m_A ℓ (n·ṗ)² + ½ I_A ℓ (e·ω)²
+    + ½ (m_A ℓ³/12) (x·ω)², with ṗ and ω from finite differences of the body frames (not
+    the Jacobians the code uses); straight, the lag block of M is the structure's."""
+    from avc_mj.mj.integrator import stiffness_and_mass
+    from avc_mj.mj.unsteady import set_added_mass_directions
+
+    wing = load_wing(WINGS / "patil_hale_wing.toml")
+    bare = build_wing(wing, 6)
+    wm = add_lag_states(bare, wing.aero)
+    lag = wm.lag_dof_adr
+    _, m_struct = stiffness_and_mass(bare.model)
+    _, m_total = stiffness_and_mass(wm.model)
+    assert np.array_equal(m_total[np.ix_(lag, lag)], m_struct[np.ix_(lag, lag)])
+    rng = np.random.default_rng(5)
+    q = 0.3 * rng.standard_normal(wm.model.nq)
+    v = rng.standard_normal(wm.model.nv)
+    set_added_mass_directions(wm, q)
+
+    def mass(model):
+        d = mujoco.MjData(model)
+        d.qpos[:] = q
+        mujoco.mj_forward(model, d)
+        out = np.zeros((model.nv, model.nv))
+        mujoco.mj_fullM(model, d, out)
+        return out
+
+    ke_code = 0.5 * v @ (mass(wm.model) - mass(bare.model)) @ v
+    strips = wm.strip_bounds_m
+    center = 0.5 * (strips[0] + strips[1])
+    sec = wing.structure.sections[0]
+    b = sec.chord_m / 2
+    a_b = (sec.elastic_axis_chord - 0.5) * sec.chord_m
+    m_a = np.pi * wing.aero.rho_kg_m3 * b**2
+    i_a = np.pi * wing.aero.rho_kg_m3 * b**4 / 8
+
+    def frames(qq):
+        d = mujoco.MjData(bare.model)
+        d.qpos[:] = qq
+        mujoco.mj_kinematics(bare.model, d)
+        return [(d.xpos[bb].copy(), d.xmat[bb].reshape(3, 3).copy()) for bb in wm.segment_body_ids]
+
+    h = 1e-6
+    plus, minus, here = frames(q + h * v), frames(q - h * v), frames(q)
+    ke_ref = 0.0
+    for k in range(wm.segments):
+        ell = strips[1][k] - strips[0][k]
+        local = np.array([a_b, -(center[k] - wm.hinge_s_m[k]), 0.0])
+        (pp, rp), (pm, rm), (_, r0) = plus[k], minus[k], here[k]
+        p_dot = ((pp + rp @ local) - (pm + rm @ local)) / (2 * h)
+        skew = (rp - rm) / (2 * h) @ r0.T  # ω× in world axes
+        omega = np.array([skew[2, 1], skew[0, 2], skew[1, 0]])
+        normal, span, chord = r0[:, 2], -r0[:, 1], r0[:, 0]
+        ke_ref += 0.5 * m_a * ell * (normal @ p_dot) ** 2
+        ke_ref += 0.5 * i_a * ell * (span @ omega) ** 2
+        ke_ref += 0.5 * m_a * ell**3 / 12 * (chord @ omega) ** 2
+    print(f"apparent-mass kinetic energy: tendons {ke_code:.8e}, frames {ke_ref:.8e}")
+    assert ke_code == pytest.approx(ke_ref, rel=1e-7)

@@ -603,7 +603,10 @@ class UnsteadyAeroCallback(AeroCallback):
                 "+ damper; gravity compensation and fluid forces are not supported"
             )
         body = strips.added_body()
-        g = -float(m.opt.gravity[2])
+        # the weight of an apparent mass held by the bodies is cancelled; as tendon armature
+        # (wings with lag hinges, avc_mj.mj.unsteady) it has none
+        tendons = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_TENDON, wm.prefix + "am_n1") >= 0
+        g = 0.0 if tendons else -float(m.opt.gravity[2])
         ones = np.ones(n)
         rows = [
             self.offset,

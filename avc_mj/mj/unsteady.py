@@ -134,12 +134,88 @@ def add_lag_states(wm: WingModel, params: AeroParams) -> WingModel:
     gust.gaintype = mujoco.mjtGain.mjGAIN_FIXED
     gust.gainprm = np.zeros(10)
     gust.ctrllimited = mujoco.mjtLimited.mjLIMITED_FALSE
-    _add_apparent_mass(spec, wm, strips)
+    in_plane = len(wm.lag_dof_adr) > 0
+    if in_plane:
+        _add_apparent_mass_tendons(spec, wm, strips)
+    else:
+        _add_apparent_mass(spec, wm, strips)
     limit = lag_timestep_limit_s(wm, params)
     if spec.option.timestep > limit:
         spec.option.timestep = limit
     model = spec.compile()
-    return replace(wm, spec=spec, model=model)
+    out = replace(wm, spec=spec, model=model)
+    if in_plane:
+        set_added_mass_directions(out, model.qpos0)
+    return out
+
+
+#: Fixed tendons carrying the apparent mass of strip k (k = 1..N) as tendon armature on a
+#: wing with lag hinges: section-normal translation of the mid-chord ("am_n"), pitch about
+#: the span axis ("am_p") and the strip's rotation about its chord axis ("am_r", the
+#: spanwise spread of the normal added mass, m_A l^3 / 12).
+ADDED_MASS_TENDONS = ("am_n", "am_p", "am_r")
+
+
+def _add_apparent_mass_tendons(
+    spec: mujoco.MjSpec, wm: WingModel, strips: UnsteadyStripModel
+) -> None:
+    """Apparent mass as the armature of fixed tendons along the section-normal, pitch and
+    chord-axis-rotation directions (their joint coefficients are set by
+    :func:`set_added_mass_directions`): no in-plane added mass, unlike a body mass."""
+    lo, hi = wm.strip_bounds_m
+    body = strips.added_body()
+    names = wm.joint_names
+    per_body = len(names) // wm.segments
+    for k in range(wm.segments):
+        ell = float(hi[k] - lo[k])
+        m_a = float(body.mass_kg_m[k]) * ell
+        armature = (m_a, float(body.inertia_kg_m[k]) * ell, m_a * ell**2 / 12.0)
+        for tag, arm in zip(ADDED_MASS_TENDONS, armature, strict=True):
+            tendon = spec.add_tendon(name=f"{wm.prefix}{tag}{k + 1}")
+            for name in names[: per_body * (k + 1)]:
+                tendon.wrap_joint(name, 1.0)  # placeholder, set after compiling
+            tendon.armature = arm
+
+
+def set_added_mass_directions(wm: WingModel, qpos: np.ndarray) -> None:
+    """Point the apparent-mass tendons (wing with lag hinges) along the strips' current
+    normal, span and chord axes: the tendon coefficients become the Jacobian rows
+    n_kᵀ J_p(mid-chord), e_kᵀ J_r, x_kᵀ J_r at ``qpos`` (model parameters, changed in
+    place). The added mass is then exact at that configuration; a linearisation about a
+    static equilibrium needs nothing more (at rest ∂M/∂q does not enter), a simulation of
+    large motions would need updates (docs/aerodynamics.md)."""
+    m = wm.model
+    first = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_TENDON, f"{wm.prefix}am_n1")
+    if first < 0:
+        return
+    d = mujoco.MjData(m)
+    d.qpos[:] = qpos
+    mujoco.mj_kinematics(m, d)
+    mujoco.mj_comPos(m, d)
+    strips_center = 0.5 * (wm.strip_bounds_m[0] + wm.strip_bounds_m[1])
+    jacp = np.zeros((3, m.nv))
+    jacr = np.zeros((3, m.nv))
+    for k, b in enumerate(wm.segment_body_ids):
+        rot = d.xmat[b].reshape(3, 3)
+        x_axis, span_axis, normal = rot[:, 0], -rot[:, 1], rot[:, 2]
+        offset = _mid_chord_offset(wm, k)
+        point = d.xpos[b] + rot @ np.array([offset, -(strips_center[k] - wm.hinge_s_m[k]), 0.0])
+        mujoco.mj_jac(m, d, jacp, jacr, point, b)
+        rows = (normal @ jacp, span_axis @ jacr, x_axis @ jacr)
+        for tag, row in zip(ADDED_MASS_TENDONS, rows, strict=True):
+            t = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_TENDON, f"{wm.prefix}{tag}{k + 1}")
+            adr, num = int(m.tendon_adr[t]), int(m.tendon_num[t])
+            for w in range(adr, adr + num):
+                m.wrap_prm[w] = row[m.jnt_dofadr[m.wrap_objid[w]]]
+
+
+def _mid_chord_offset(wm: WingModel, k: int) -> float:
+    """Mid-chord ahead of the elastic axis on strip k, m (a b)."""
+    lo, hi = wm.strip_bounds_m
+    sections = wm.sections if wm.sections is not None else WingSections(wm.wing)
+    p = sections.arrays(np.array([0.5 * (lo[k] + hi[k])]))
+    chord, ea = float(p["chord_m"][0]), float(p["elastic_axis_chord"][0])
+    return (ea - 0.5) * chord
 
 
 # ---------------------------------------------------------------------------------------
@@ -253,6 +329,7 @@ def deformed_equilibrium(
             f"{params.speed_m_s:g} m/s (load continuation in {len(fractions)} steps failed)"
         )
     _residual(cb, d, q)
+    set_added_mass_directions(cb.wm, q)  # the apparent mass's directions there (lag hinges)
     return q, d.act.copy()
 
 
