@@ -22,10 +22,11 @@ from pathlib import Path
 import mujoco
 
 from avc_mj.config.wing import load_wing
-from avc_mj.mj.aero_callback import AeroCallback, UnsteadyAeroCallback, installed
+from avc_mj.mj.aero_callback import AeroCallback, installed
 from avc_mj.mj.build import build_wing
 from avc_mj.mj.integrator import choose_timestep
 from avc_mj.mj.unsteady import add_lag_states
+from avc_mj.mj.unsteady_callback import UnsteadyAeroCallback
 from avc_mj.physics.gusts import OneMinusCosine
 
 WING = Path(__file__).resolve().parent.parent / "scenarios" / "wings" / "thesis_uav_wing.toml"

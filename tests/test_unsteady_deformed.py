@@ -17,9 +17,9 @@ from conftest import WINGS
 from avc_mj.analysis import stability as st
 from avc_mj.config.tomlcheck import load_toml
 from avc_mj.config.wing import load_wing, wing_from_dict
-from avc_mj.mj.aero_callback import make_callback
 from avc_mj.mj.build import build_wing
 from avc_mj.mj.unsteady import add_lag_states, deformed_equilibrium, with_tip_dead_load
+from avc_mj.mj.unsteady_callback import make_callback
 
 HALE = WINGS / "patil_hale_wing.toml"
 GOLAND = WINGS / "goland_wing.toml"

@@ -15,15 +15,11 @@ from avc_mj.analysis import stability as st
 from avc_mj.config.tomlcheck import load_toml
 from avc_mj.config.wing import load_wing, wing_from_dict
 from avc_mj.core.errors import AvcMjError
-from avc_mj.mj.aero_callback import (
-    AeroCallback,
-    UnsteadyAeroCallback,
-    installed,
-    make_callback,
-)
+from avc_mj.mj.aero_callback import AeroCallback, installed
 from avc_mj.mj.build import build_wing
 from avc_mj.mj.linearize import linearize
 from avc_mj.mj.unsteady import LAG_RATE_DT, add_lag_states, lag_timestep_limit_s
+from avc_mj.mj.unsteady_callback import UnsteadyAeroCallback, make_callback
 from avc_mj.modal.aero import aeroelastic_state_space
 from avc_mj.modal.model import ModalModel
 

@@ -34,9 +34,9 @@ import numpy as np
 import scipy.linalg
 
 from avc_mj.core.errors import ArgumentError
-from avc_mj.mj.aero_callback import GUST_ACTUATOR, LAG_ACTUATOR
 from avc_mj.mj.build import WingModel
 from avc_mj.mj.integrator import MJ_INTEGRATORS, stiffness_and_mass, temporary_options
+from avc_mj.mj.unsteady_callback import GUST_ACTUATOR, LAG_ACTUATOR
 from avc_mj.physics.theodorsen import JONES_WAGNER, KUSSNER
 
 METHODS = ("euler", "logm")

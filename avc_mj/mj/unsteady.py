@@ -3,12 +3,12 @@
 :func:`add_lag_states` edits a copy of a built wing's ``MjSpec`` (after
 :func:`avc_mj.mj.build.build_wing`, which stays the quasi-steady builder) and recompiles it:
 
-- a ``general`` actuator :data:`~avc_mj.mj.aero_callback.LAG_ACTUATOR` with
+- a ``general`` actuator :data:`~avc_mj.mj.unsteady_callback.LAG_ACTUATOR` with
   ``dyntype="user"``, zero gain and bias, ``actdim`` = strips × (Wagner + Küssner terms):
   its activations are the lag and gust states, integrated by ``mj_step`` and differentiated
   by ``mjd_transitionFD``; their derivatives come from the fused kernel of
-  :class:`~avc_mj.mj.aero_callback.UnsteadyAeroCallback` in ``mjcb_act_dyn``;
-- a stateless zero-gain actuator :data:`~avc_mj.mj.aero_callback.GUST_ACTUATOR` whose
+  :class:`~avc_mj.mj.unsteady_callback.UnsteadyAeroCallback` in ``mjcb_act_dyn``;
+- a stateless zero-gain actuator :data:`~avc_mj.mj.unsteady_callback.GUST_ACTUATOR` whose
   ``ctrl`` is a gust velocity (m/s): the linearised model's gust input column;
 - the apparent mass of each strip (:meth:`UnsteadyStripModel.added_body`) added to the
   segment body's inertia: exact for flap and twist; MuJoCo's body mass is isotropic, so on
@@ -26,8 +26,8 @@ import numpy as np
 
 from avc_mj.config.aero import AeroParams
 from avc_mj.core.errors import ArgumentError, AvcMjError
-from avc_mj.mj.aero_callback import GUST_ACTUATOR, LAG_ACTUATOR
 from avc_mj.mj.build import TRIANGLE_MARGIN, WingModel
+from avc_mj.mj.unsteady_callback import GUST_ACTUATOR, LAG_ACTUATOR, UnsteadyAeroCallback
 from avc_mj.physics.sections import WingSections
 from avc_mj.physics.unsteady import UnsteadyStripModel
 
@@ -231,8 +231,6 @@ def with_tip_dead_load(callback, tip_load_n: float):
     ``qfrc_applied`` or ``xfrc_applied`` would not follow the tip). Returns a new object of
     a subclass of the callback's class.
     """
-    from avc_mj.mj.aero_callback import UnsteadyAeroCallback
-
     if not np.isfinite(tip_load_n):
         raise ArgumentError("tip_load_n", tip_load_n, "a finite force, N")
     base = type(callback)
@@ -270,8 +268,6 @@ def with_tip_dead_load(callback, tip_load_n: float):
 def _residual(cb, d: mujoco.MjData, qpos: np.ndarray) -> np.ndarray:
     """Generalized force at rest (springs, gravity, strip loads, dead load) at ``qpos``; lag
     states at their steady values."""
-    from avc_mj.mj.aero_callback import UnsteadyAeroCallback
-
     m = cb.wm.model
     d.qpos[:] = qpos
     d.qvel[:] = 0.0
