@@ -11,8 +11,9 @@ from conftest import WINGS
 from avc_mj.bridge.projection import hinge_matrix
 from avc_mj.config.wing import load_wing
 from avc_mj.core.errors import AvcMjError
-from avc_mj.mj.aero_callback import AeroCallback, installed
+from avc_mj.mj.aero_callback import AeroCallback
 from avc_mj.mj.build import build_wing
+from avc_mj.mj.callbacks import installed
 from avc_mj.mj.trim import aero_generalized_forces, static_equilibrium
 from avc_mj.modal.aero import modal_aero, trim_deflection
 from avc_mj.modal.model import ModalModel

@@ -8,8 +8,9 @@ import numpy as np
 from conftest import WINGS, uniform_wing_dict
 
 from avc_mj.config.wing import load_wing, wing_from_dict
-from avc_mj.mj.aero_callback import AeroCallback, installed
+from avc_mj.mj.aero_callback import AeroCallback
 from avc_mj.mj.build import attach_wing, build_wing, wing_model_in
+from avc_mj.mj.callbacks import installed
 from avc_mj.mj.trim import aero_generalized_forces
 from avc_mj.physics.gusts import OneMinusCosine
 

@@ -15,208 +15,91 @@ Both are linearised about the undeformed wing at zero lift: the steady terms of 
 ``[aero]`` table (incidence, ``cl0``, ``alpha_0``, ``cm0_ac``, aileron deflection) are set to
 zero, so that the undeformed wing is an equilibrium of the MuJoCo model too; the drag
 ``cd0`` is kept (it keeps that equilibrium and, in MuJoCo only, couples flap and twist).
+With a :class:`Preload` (tip dead load, root angle of attack, gravity) the MuJoCo wing is
+linearised about its static aeroelastic equilibrium at each speed instead
+(:func:`avc_mj.mj.unsteady.deformed_equilibrium`); the modal model stays linear about the
+undeformed wing. Either theory (``[aero] theory``, overridable); the modal model can also be
+solved by the p-k method (:mod:`avc_mj.analysis.pk`, ``method="pk"``).
 
 An indicator per instability is positive when unstable: flutter, the largest real part of
 an oscillatory eigenvalue; divergence, ``-det(I + K⁻¹ K_aero)`` for the modal model and the
 largest real eigenvalue of A for MuJoCo. The first sign change along the sweep brackets the
-critical speed, which :func:`scipy.optimize.bisect` then refines to ``resolution_m_s``.
+critical speed, which :func:`scipy.optimize.bisect` then refines to ``resolution_m_s``; a
+sweep already unstable at its first speed reports that (``below_first_speed``).
 """
 
 from __future__ import annotations
 
-import argparse
-import json
 import math
-import os
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
-from pathlib import Path
+from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.optimize
 
-from avc_mj.config.aero import AeroParams
-from avc_mj.config.wing import WingConfig, load_wing
-from avc_mj.core.errors import ArgumentError, ConfigError
-from avc_mj.modal.aero import aeroelastic_state_space, modal_aero
-from avc_mj.modal.model import ModalModel
+from avc_mj.analysis.stability_systems import (
+    COMPLEX_TOLERANCE,
+    DEFAULT_BENDING_MODES,
+    DEFAULT_RESOLUTION_M_S,
+    DEFAULT_SWEEP_FRACTIONS,
+    DEFAULT_SWEEP_POINTS,
+    DEFAULT_TORSION_MODES,
+    METHODS,
+    MODELS,
+    NEUTRAL_TOLERANCE,
+    QUASI_STEADY_K_LIMIT,
+    ModalSystem,
+    MujocoSystem,
+    PkModalSystem,
+    Preload,
+    _aero_of,
+    _critical,
+    _is_oscillatory,
+    _System,
+    flutter_indicator,
+    make_system,
+    modal_eigs,
+    mujoco_eigs,
+    real_root_indicator,
+)
+from avc_mj.config.wing import WingConfig
+from avc_mj.core.errors import ArgumentError, AvcMjError, ConfigError
 
-MODELS = ("modal", "mujoco")
-
-#: Assumed modes of the stability analysis. Measured truncation (docs/stability.md): on the
-#: shipped UAV wing (patch stiffness steps every 0.1 m) the flutter speed with 8 + 20 modes
-#: is within 0.05 % of 40 + 40 modes; on uniform wings 2 + 2 modes are already converged.
-DEFAULT_BENDING_MODES = 8
-DEFAULT_TORSION_MODES = 20
-#: Bisection tolerance on a critical speed, m/s.
-DEFAULT_RESOLUTION_M_S = 0.01
-#: Default sweep: ``DEFAULT_SWEEP_POINTS`` speeds from 0.1 V to 4 V of the file's speed V.
-DEFAULT_SWEEP_FRACTIONS = (0.1, 4.0)
-DEFAULT_SWEEP_POINTS = 40
-#: An eigenvalue counts as oscillatory when |Im λ| > this × max(|λ|, 1 s⁻¹) (numerical
-#: threshold: LAPACK returns real eigenvalues with Im = 0 exactly).
-COMPLEX_TOLERANCE = 1e-9
-#: Indicator value when no eigenvalue of the kind exists (only its sign is ever used).
-_NO_EIGENVALUE = -1.0
-
-
-# ---------------------------------------------------------------------------------------
-# the two eigenvalue systems
-# ---------------------------------------------------------------------------------------
-
-
-def _aero_of(wing: WingConfig) -> AeroParams:
-    if wing.aero is None:
-        raise ConfigError(wing.source, "aero", None, "an [aero] table (air density, lift slope)")
-    return replace(
-        wing.aero,
-        root_incidence_rad=0.0,
-        zero_lift_angle_rad=0.0,
-        cl0=0.0,
-        cm0_ac=0.0,
-        aileron=None,
-    )
-
-
-def _positive_int(name: str, value: int | None, allow_none: bool = False) -> None:
-    if value is None and allow_none:
-        return
-    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
-        raise ArgumentError(name, value, "a positive integer")
-
-
-def _is_oscillatory(lam: np.ndarray) -> np.ndarray:
-    return np.abs(lam.imag) > COMPLEX_TOLERANCE * np.maximum(np.abs(lam), 1.0)
-
-
-def _critical(lam: np.ndarray, oscillatory: bool) -> complex | None:
-    """The eigenvalue of the kind (oscillatory or real) with the largest real part."""
-    sel = lam[_is_oscillatory(lam) == oscillatory]
-    if oscillatory:
-        sel = sel[sel.imag > 0]
-    return complex(sel[np.argmax(sel.real)]) if sel.size else None
-
-
-def flutter_indicator(eigenvalues: np.ndarray) -> float:
-    """Largest real part of an oscillatory eigenvalue, 1/s (positive: flutter)."""
-    lam = _critical(np.asarray(eigenvalues, dtype=complex), oscillatory=True)
-    return _NO_EIGENVALUE if lam is None else lam.real
-
-
-def real_root_indicator(eigenvalues: np.ndarray) -> float:
-    """Largest real eigenvalue, 1/s (positive: static divergence)."""
-    lam = _critical(np.asarray(eigenvalues, dtype=complex), oscillatory=False)
-    return _NO_EIGENVALUE if lam is None else lam.real
-
-
-class _System:
-    """Eigenvalues of one model against speed, memoised per speed."""
-
-    name = ""
-
-    def __init__(self, wing: WingConfig) -> None:
-        self.wing = wing
-        self.params = _aero_of(wing)
-        self._memo: dict[float, np.ndarray] = {}
-
-    def params_at(self, speed_m_s: float) -> AeroParams:
-        return replace(self.params, speed_m_s=float(speed_m_s))
-
-    def eigenvalues(self, speed_m_s: float) -> np.ndarray:
-        """All eigenvalues of the linear aeroelastic model at ``speed_m_s``."""
-        key = float(speed_m_s)
-        if key not in self._memo:
-            self._memo[key] = np.linalg.eigvals(self._state_matrix(key))
-        return self._memo[key]
-
-    def _state_matrix(self, speed_m_s: float) -> np.ndarray:
-        raise NotImplementedError
-
-    def flutter_indicator(self, speed_m_s: float) -> float:
-        return flutter_indicator(self.eigenvalues(speed_m_s))
-
-    def divergence_indicator(self, speed_m_s: float) -> float:
-        return real_root_indicator(self.eigenvalues(speed_m_s))
-
-
-class ModalSystem(_System):
-    """The modal model (:class:`~avc_mj.modal.model.ModalModel`) with strip-theory matrices."""
-
-    name = "modal"
-
-    def __init__(
-        self,
-        wing: WingConfig,
-        n_bending: int = DEFAULT_BENDING_MODES,
-        n_torsion: int = DEFAULT_TORSION_MODES,
-    ) -> None:
-        super().__init__(wing)
-        _positive_int("n_bending", n_bending)
-        _positive_int("n_torsion", n_torsion)
-        self.model = ModalModel(wing, n_bending, n_torsion)
-
-    def _state_matrix(self, speed_m_s: float) -> np.ndarray:
-        return aeroelastic_state_space(self.model, self.params_at(speed_m_s)).A
-
-    def divergence_indicator(self, speed_m_s: float) -> float:
-        """``-det(I + K⁻¹ K_aero)``: −1 at V = 0, positive once K + K_aero is singular."""
-        k = self.model.K
-        k_aero = modal_aero(self.model, self.params_at(speed_m_s)).k_aero
-        return -float(np.linalg.det(np.linalg.solve(k, k + k_aero)))
-
-
-class MujocoSystem(_System):
-    """The MuJoCo wing, built once, linearised with the aerodynamic callback installed."""
-
-    name = "mujoco"
-
-    def __init__(self, wing: WingConfig, segments: int | None = None) -> None:
-        from avc_mj.mj.build import build_wing
-
-        super().__init__(wing)
-        _positive_int("segments", segments, allow_none=True)
-        self.wm = build_wing(wing, segments)  # compiled before any callback is installed
-
-    def _state_matrix(self, speed_m_s: float) -> np.ndarray:
-        from avc_mj.mj.aero_callback import AeroCallback, installed
-        from avc_mj.mj.linearize import linearize
-
-        callback = AeroCallback(self.wm, self.params_at(speed_m_s))
-        with installed(callback):
-            return linearize(self.wm).A
-
-
-def make_system(
-    wing: WingConfig,
-    model: str = "modal",
-    *,
-    n_bending: int = DEFAULT_BENDING_MODES,
-    n_torsion: int = DEFAULT_TORSION_MODES,
-    segments: int | None = None,
-) -> ModalSystem | MujocoSystem:
-    """The eigenvalue system of ``model`` ("modal" or "mujoco") for ``wing``."""
-    if model == "modal":
-        return ModalSystem(wing, n_bending, n_torsion)
-    if model == "mujoco":
-        return MujocoSystem(wing, segments)
-    raise ArgumentError("model", model, f"one of {MODELS}")
-
-
-def modal_eigs(
-    wing: WingConfig,
-    speed_m_s: float,
-    n_bending: int = DEFAULT_BENDING_MODES,
-    n_torsion: int = DEFAULT_TORSION_MODES,
-) -> np.ndarray:
-    """Eigenvalues (1/s) of the modal aeroelastic model at ``speed_m_s``."""
-    return ModalSystem(wing, n_bending, n_torsion).eigenvalues(speed_m_s)
-
-
-def mujoco_eigs(wing: WingConfig, speed_m_s: float, segments: int | None = None) -> np.ndarray:
-    """Eigenvalues (1/s) of the linearised MuJoCo wing at ``speed_m_s`` (builds the wing;
-    for many speeds use one :class:`MujocoSystem`)."""
-    return MujocoSystem(wing, segments).eigenvalues(speed_m_s)
-
+__all__ = [
+    "COMPLEX_TOLERANCE",
+    "DEFAULT_BENDING_MODES",
+    "DEFAULT_RESOLUTION_M_S",
+    "DEFAULT_SWEEP_FRACTIONS",
+    "DEFAULT_SWEEP_POINTS",
+    "DEFAULT_TORSION_MODES",
+    "METHODS",
+    "MODELS",
+    "NEUTRAL_TOLERANCE",
+    "QUASI_STEADY_K_LIMIT",
+    "Crossing",
+    "ModalSystem",
+    "MujocoSystem",
+    "PkModalSystem",
+    "Preload",
+    "StabilityResult",
+    "Sweep",
+    "analyze",
+    "branch_labels",
+    "check_speeds",
+    "default_speeds",
+    "divergence_speed",
+    "find_crossing",
+    "flutter_indicator",
+    "flutter_speed",
+    "make_system",
+    "modal_eigs",
+    "mujoco_eigs",
+    "parse_speeds",
+    "plot_stability",
+    "real_root_indicator",
+    "sweep",
+    "track_branches",
+]
 
 # ---------------------------------------------------------------------------------------
 # sweeps and branch tracking
@@ -262,6 +145,16 @@ class Sweep:
         Column k is one branch followed by continuity (:func:`track_branches`).
     flutter_indicator, divergence_indicator : ndarray (n_speeds,)
         The indicators at each speed (positive: unstable).
+    labels : list of str
+        Per branch: the structural mode it starts from at the first speed ("torsion 1",
+        "bending 2", ...; conjugates end in "*"), else "real k" / "aero k" (a real root).
+    tip_displacement_m : ndarray (n_speeds,) or None
+        Equilibrium tip displacement at each speed (preloaded MuJoCo wing only).
+    method : str
+        "eig" or "pk".
+    no_equilibrium_from_m_s : float or None
+        Preloaded MuJoCo wing: the first speed without a static equilibrium (the sweep ends
+        before it), else None.
     """
 
     model: str
@@ -269,6 +162,10 @@ class Sweep:
     eigenvalues: np.ndarray
     flutter_indicator: np.ndarray
     divergence_indicator: np.ndarray
+    labels: list[str] = field(default_factory=list)
+    tip_displacement_m: np.ndarray | None = None
+    method: str = "eig"
+    no_equilibrium_from_m_s: float | None = None
 
     @property
     def damping_ratio(self) -> np.ndarray:
@@ -293,6 +190,74 @@ class Sweep:
         peak = lam[np.argmax(lam.real, axis=0), np.arange(lam.shape[1])]
         return np.flatnonzero((peak.real > 0.0) & (peak.imag >= 0.0))
 
+    def upper_branches(self) -> np.ndarray:
+        """Branches with Im λ >= 0 at the first speed (one of each conjugate pair)."""
+        return np.flatnonzero(self.eigenvalues[0].imag >= 0.0)
+
+    def to_json(self) -> dict:
+        """The whole sweep: speeds, and per branch (one of each conjugate pair) its label,
+        eigenvalue (re, im), ζ, ω = Im λ and kind ("oscillatory" / "real") at each speed."""
+        out: dict = {"method": self.method, "speeds_m_s": self.speeds_m_s.tolist()}
+        if self.no_equilibrium_from_m_s is not None:
+            out["no_equilibrium_from_m_s"] = self.no_equilibrium_from_m_s
+        if self.tip_displacement_m is not None:
+            out["tip_displacement_m"] = self.tip_displacement_m.tolist()
+        branches = []
+        for k in self.upper_branches():
+            lam = self.eigenvalues[:, k]
+            branches.append(
+                {
+                    "label": self.labels[k] if self.labels else f"branch {k}",
+                    "eigenvalue_re": lam.real.tolist(),
+                    "eigenvalue_im": lam.imag.tolist(),
+                    "zeta": self.damping_ratio[:, k].tolist(),
+                    "omega_rad_s": lam.imag.tolist(),
+                    "kind": ["oscillatory" if o else "real" for o in _is_oscillatory(lam).tolist()],
+                }
+            )
+        out["branches"] = branches
+        return out
+
+
+def branch_labels(system: _System, first_row: np.ndarray) -> list[str]:
+    """Name each branch after the structural mode nearest to it at the first speed.
+
+    Oscillatory eigenvalues with Im λ > 0 are paired with the undamped structural modes by
+    the assignment of least total |log(|λ| / ω)| (:func:`scipy.optimize.linear_sum_assignment`);
+    a mode is "<kind> <rank>" (rank among the modes of its kind); conjugates get "*"; real
+    roots are "real k".
+    """
+    omega, kinds = system.structural_modes()
+    rank: dict[str, int] = {}
+    names = []
+    for kind in kinds:
+        rank[kind] = rank.get(kind, 0) + 1
+        names.append(f"{kind} {rank[kind]}")
+    lam = np.asarray(first_row)
+    labels = [""] * lam.size
+    upper = np.flatnonzero(_is_oscillatory(lam) & (lam.imag > 0))
+    if upper.size and omega.size:
+        cost = np.abs(
+            np.log(np.abs(lam[upper])[:, None] / np.maximum(omega[None, :], np.finfo(float).tiny))
+        )
+        i, j = scipy.optimize.linear_sum_assignment(cost)
+        for a, b in zip(i, j, strict=True):
+            labels[upper[a]] = names[b]
+    n_real = 0
+    for k in range(lam.size):
+        if labels[k]:
+            continue
+        if _is_oscillatory(lam[k : k + 1])[0]:
+            if lam[k].imag > 0:
+                labels[k] = f"oscillatory {k}"
+            else:  # the conjugate partner of an upper branch
+                partner = np.argmin(np.abs(lam - np.conj(lam[k])))
+                labels[k] = (labels[partner] or f"oscillatory {partner}") + "*"
+        else:
+            n_real += 1
+            labels[k] = f"real {n_real}"
+    return labels
+
 
 def check_speeds(speeds_m_s: Sequence[float] | np.ndarray) -> np.ndarray:
     """Validate a sweep: a 1-D increasing array of >= 2 finite speeds >= 0 (m/s)."""
@@ -313,34 +278,50 @@ def default_speeds(wing: WingConfig, points: int = DEFAULT_SWEEP_POINTS) -> np.n
     return np.linspace(lo * speed, hi * speed, points)
 
 
-def _system_of(
-    wing_or_system: WingConfig | ModalSystem | MujocoSystem, model: str, **options: int | None
-) -> ModalSystem | MujocoSystem:
+def _system_of(wing_or_system: WingConfig | _System, model: str, **options) -> _System:
     if isinstance(wing_or_system, _System):
         return wing_or_system
     return make_system(wing_or_system, model, **options)
 
 
 def sweep(
-    wing: WingConfig | ModalSystem | MujocoSystem,
+    wing: WingConfig | _System,
     speeds_m_s: Sequence[float] | np.ndarray | None = None,
     model: str = "modal",
-    **options: int | None,
+    **options,
 ) -> Sweep:
     """Eigenvalues at each speed (default :func:`default_speeds`), tracked per branch.
 
-    ``wing`` may be a :class:`WingConfig` (a system is made with ``model`` and ``options``:
-    ``n_bending``, ``n_torsion``, ``segments``) or an existing system.
+    ``wing`` may be a :class:`WingConfig` (a system is made with ``model`` and ``options``,
+    see :func:`make_system`) or an existing system. A preloaded MuJoCo wing that has no
+    static equilibrium from some speed on (it diverged statically) ends the sweep there
+    (``Sweep.no_equilibrium_from_m_s``); at least two speeds must remain.
     """
     system = _system_of(wing, model, **options)
     v = default_speeds(system.wing) if speeds_m_s is None else check_speeds(speeds_m_s)
-    rows = [system.eigenvalues(s) for s in v]
+    rows = []
+    lost = None
+    for speed in v:
+        try:
+            rows.append(system.eigenvalues(speed))
+        except AvcMjError:
+            if not getattr(system, "preload", Preload()).active or len(rows) < 2:
+                raise
+            lost = float(speed)
+            break
+    v = v[: len(rows)]
+    tracked = track_branches(rows)
+    tips = [system.tip_displacement_m(s) for s in v]
     return Sweep(
         model=system.name,
         speeds_m_s=v,
-        eigenvalues=track_branches(rows),
+        eigenvalues=tracked,
         flutter_indicator=np.array([flutter_indicator(r) for r in rows]),
         divergence_indicator=np.array([system.divergence_indicator(s) for s in v]),
+        labels=branch_labels(system, tracked[0]),
+        tip_displacement_m=None if tips[0] is None else np.array(tips, dtype=float),
+        method=system.method,
+        no_equilibrium_from_m_s=lost,
     )
 
 
@@ -358,13 +339,20 @@ class Crossing:
     kind : str
         "divergence" or "flutter".
     speed_m_s : float
-        Bisected critical speed; the sign change lies within ``resolution_m_s`` of it.
+        Bisected critical speed; the sign change lies within ``resolution_m_s`` of it. When
+        ``below_first_speed``: the first speed of the sweep (an upper bound).
     omega_rad_s : float
         Im λ of the critical eigenvalue there (0 for divergence).
     eigenvalue : complex
         The critical eigenvalue at ``speed_m_s``.
     resolution_m_s : float
         Bisection tolerance.
+    reduced_frequency : float
+        k = ω b / V, b the span-averaged semichord.
+    below_first_speed : bool
+        The model is already unstable at the sweep's first speed: the crossing lies below it.
+    tip_displacement_m : float or None
+        Equilibrium tip displacement there (preloaded MuJoCo wing), else None.
     """
 
     kind: str
@@ -372,15 +360,22 @@ class Crossing:
     omega_rad_s: float
     eigenvalue: complex
     resolution_m_s: float
+    reduced_frequency: float = 0.0
+    below_first_speed: bool = False
+    tip_displacement_m: float | None = None
 
 
 def find_crossing(
-    system: ModalSystem | MujocoSystem,
+    system: _System,
     result: Sweep,
     kind: str,
     resolution_m_s: float = DEFAULT_RESOLUTION_M_S,
 ) -> Crossing | None:
-    """Refine the first unstable bracket of ``result`` by bisection; None if none."""
+    """Refine the first unstable bracket of ``result`` by bisection; None if none.
+
+    A sweep already unstable at its first speed gives a crossing with
+    ``below_first_speed = True`` at that speed (no bisection).
+    """
     if kind not in ("divergence", "flutter"):
         raise ArgumentError("kind", kind, "'divergence' or 'flutter'")
     if not (resolution_m_s > 0.0 and math.isfinite(resolution_m_s)):
@@ -392,18 +387,33 @@ def find_crossing(
         return None
     i = int(unstable[0])
     v = result.speeds_m_s
-    if i == 0:
-        raise ArgumentError(
-            "speeds",
-            float(v[0]),
-            f"a sweep starting below the {kind} speed (the {system.name} model is already "
-            f"unstable at {v[0]:g} m/s)",
-        )
     f = system.flutter_indicator if flutter else system.divergence_indicator
-    speed = float(scipy.optimize.bisect(f, v[i - 1], v[i], xtol=resolution_m_s))
-    lam = _critical(system.eigenvalues(speed), oscillatory=flutter)
+    if i == 0:
+        speed = float(v[0])
+        lam = _critical(system.eigenvalues(speed), oscillatory=flutter)
+    else:
+        speed = float(scipy.optimize.bisect(f, v[i - 1], v[i], xtol=resolution_m_s))
+        # the critical eigenvalue is the one that is unstable just above: near the crossing
+        # the flutter root's Re λ is ~0 and a neutral mode could win the argmax at `speed`
+        above = min(speed + resolution_m_s, float(v[i]))
+        if f(above) <= 0.0:
+            above = float(v[i])
+        marker = _critical(system.eigenvalues(above), oscillatory=flutter)
+        here = np.asarray(system.eigenvalues(speed))
+        lam = None if marker is None else complex(here[np.argmin(np.abs(here - marker))])
     lam = complex(0.0) if lam is None else lam
-    return Crossing(kind, speed, abs(lam.imag) if flutter else 0.0, lam, resolution_m_s)
+    omega = abs(lam.imag) if flutter else 0.0
+    k = omega * system.reference_semichord_m / speed if speed > 0.0 else math.inf
+    return Crossing(
+        kind,
+        speed,
+        omega,
+        lam,
+        resolution_m_s,
+        reduced_frequency=k,
+        below_first_speed=i == 0,
+        tip_displacement_m=system.tip_displacement_m(speed),
+    )
 
 
 @dataclass(frozen=True)
@@ -413,22 +423,82 @@ class StabilityResult:
     sweep: Sweep
     divergence: Crossing | None
     flutter: Crossing | None
+    theory: str = "quasi_steady"
+    rho_kg_m3: float | None = None
 
-    def summary(self) -> dict[str, float | None]:
-        """The JSON record: divergence and flutter speed (m/s), flutter frequency (rad/s)."""
+    def summary(self) -> dict[str, float | bool | None]:
+        """The JSON record of the critical points (None: not found in the range).
+
+        ``flutter_speed_m_s`` is None also when the sweep is unstable from its first speed;
+        then ``flutter_below_first_speed`` is True (likewise for divergence).
+        """
+        out: dict[str, float | bool | None] = {}
+        for c, name in ((self.divergence, "divergence"), (self.flutter, "flutter")):
+            found = c is not None and not c.below_first_speed
+            out[f"{name}_speed_m_s"] = c.speed_m_s if found else None
+            out[f"{name}_below_first_speed"] = bool(c is not None and c.below_first_speed)
+        f = (
+            self.flutter
+            if self.flutter is not None and not self.flutter.below_first_speed
+            else None
+        )
+        out["flutter_omega_rad_s"] = None if f is None else f.omega_rad_s
+        out["flutter_reduced_frequency"] = None if f is None else f.reduced_frequency
+        out["tip_displacement_m"] = None if f is None else f.tip_displacement_m
+        return out
+
+    def warnings(self) -> list[str]:
+        """A quasi-steady flutter point at k > :data:`QUASI_STEADY_K_LIMIT`; instability
+        from the first speed."""
+        out = []
+        f = self.flutter
+        if f is not None and f.below_first_speed:
+            out.append(
+                f"{self.sweep.model}: unstable (flutter) from the first speed "
+                f"{f.speed_m_s:g} m/s: the flutter speed lies below the sweep"
+            )
+        if self.sweep.no_equilibrium_from_m_s is not None:
+            out.append(
+                f"{self.sweep.model}: no static equilibrium from "
+                f"{self.sweep.no_equilibrium_from_m_s:g} m/s on (static divergence of the "
+                f"loaded wing); the sweep ends at {self.sweep.speeds_m_s[-1]:g} m/s"
+            )
+        d = self.divergence
+        if d is not None and d.below_first_speed:
+            out.append(
+                f"{self.sweep.model}: a real root is unstable from the first speed "
+                f"{d.speed_m_s:g} m/s: divergence below the sweep"
+            )
+        if (
+            f is not None
+            and not f.below_first_speed
+            and self.theory == "quasi_steady"
+            and f.reduced_frequency > QUASI_STEADY_K_LIMIT
+        ):
+            out.append(
+                f"{self.sweep.model}: quasi-steady flutter point at k = {f.reduced_frequency:.3g}"
+                f" > {QUASI_STEADY_K_LIMIT:g}: outside the quasi-steady model's range "
+                "(use --theory unsteady or --method pk)"
+            )
+        return out
+
+    def to_json(self) -> dict:
+        """Summary, warnings, theory, density and the whole sweep (:meth:`Sweep.to_json`)."""
         return {
-            "divergence_speed_m_s": None if self.divergence is None else self.divergence.speed_m_s,
-            "flutter_speed_m_s": None if self.flutter is None else self.flutter.speed_m_s,
-            "flutter_omega_rad_s": None if self.flutter is None else self.flutter.omega_rad_s,
+            **self.summary(),
+            "theory": self.theory,
+            "rho_kg_m3": self.rho_kg_m3,
+            "warnings": self.warnings(),
+            "sweep": self.sweep.to_json(),
         }
 
 
 def analyze(
-    wing: WingConfig | ModalSystem | MujocoSystem,
+    wing: WingConfig | _System,
     speeds_m_s: Sequence[float] | np.ndarray | None = None,
     model: str = "modal",
     resolution_m_s: float = DEFAULT_RESOLUTION_M_S,
-    **options: int | None,
+    **options,
 ) -> StabilityResult:
     """Sweep, then bisect both the divergence and the flutter speed (see :func:`sweep`)."""
     system = _system_of(wing, model, **options)
@@ -437,15 +507,17 @@ def analyze(
         result,
         find_crossing(system, result, "divergence", resolution_m_s),
         find_crossing(system, result, "flutter", resolution_m_s),
+        theory=system.params.theory,
+        rho_kg_m3=system.params.rho_kg_m3,
     )
 
 
 def divergence_speed(
-    wing: WingConfig | ModalSystem | MujocoSystem,
+    wing: WingConfig | _System,
     speeds_m_s: Sequence[float] | np.ndarray | None = None,
     model: str = "modal",
     resolution_m_s: float = DEFAULT_RESOLUTION_M_S,
-    **options: int | None,
+    **options,
 ) -> Crossing | None:
     """Static divergence speed in the sweep's range (None if none), see the module doc."""
     system = _system_of(wing, model, **options)
@@ -453,11 +525,11 @@ def divergence_speed(
 
 
 def flutter_speed(
-    wing: WingConfig | ModalSystem | MujocoSystem,
+    wing: WingConfig | _System,
     speeds_m_s: Sequence[float] | np.ndarray | None = None,
     model: str = "modal",
     resolution_m_s: float = DEFAULT_RESOLUTION_M_S,
-    **options: int | None,
+    **options,
 ) -> Crossing | None:
     """First flutter speed in the sweep's range and its frequency (None if none)."""
     system = _system_of(wing, model, **options)
@@ -465,77 +537,15 @@ def flutter_speed(
 
 
 # ---------------------------------------------------------------------------------------
-# plot
+# plot and command line: avc_mj.analysis.stability_plot, avc_mj.cli.stability
 # ---------------------------------------------------------------------------------------
 
 
-def plot_stability(
-    path_png: str | os.PathLike,
-    results: dict[str, StabilityResult],
-    title: str = "",
-    branches: int = 6,
-    size_px: tuple[int, int] = (1000, 900),
-    dpi: float = 100.0,
-) -> Path:
-    """Damping ratio ζ and frequency Im λ against speed, models overlaid; PNG written atomically.
+def plot_stability(*args, **kwargs):
+    """See :func:`avc_mj.analysis.stability_plot.plot_stability`."""
+    from avc_mj.analysis.stability_plot import plot_stability as plot
 
-    ``results`` maps model name to result; each model shows its ``branches`` lowest
-    oscillatory branches (at the first speed) and every unstable branch, modal solid, MuJoCo
-    dashed, with the flutter and divergence speeds as vertical lines. A real root has
-    ζ = ±1 (−1 once it is positive: divergence).
-    """
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    from avc_mj.core.files import atomic_open
-
-    if not results:
-        raise ArgumentError("results", results, "at least one model's result")
-    fig = Figure(figsize=(size_px[0] / dpi, size_px[1] / dpi), dpi=dpi)
-    FigureCanvasAgg(fig)
-    ax_z, ax_w = fig.subplots(2, 1, sharex=True)
-    styles = {"modal": "-", "mujoco": "--"}
-    for m, (name, res) in enumerate(results.items()):
-        sw = res.sweep
-        ls = styles.get(name, ":")
-        shown = list(sw.lowest_branches(branches))
-        shown += [k for k in sw.unstable_branches() if k not in shown]
-        for rank, k in enumerate(shown):
-            label = f"{name} branch {rank + 1}"
-            color = f"C{rank % 10}"
-            ax_z.plot(sw.speeds_m_s, sw.damping_ratio[:, k], ls, color=color, label=label)
-            ax_w.plot(sw.speeds_m_s, sw.omega_rad_s[:, k], ls, color=color)
-        for crossing in (res.flutter, res.divergence):
-            if crossing is None:
-                continue
-            for ax in (ax_z, ax_w):
-                ax.axvline(crossing.speed_m_s, color="k", ls=ls, lw=0.8)
-            ax_w.annotate(
-                f"{crossing.kind} ({name}) {crossing.speed_m_s:.4g} m/s",
-                (crossing.speed_m_s, 0.97),
-                xycoords=ax_w.get_xaxis_transform(),
-                rotation=90,
-                va="top",
-                ha="right" if m % 2 == 0 else "left",  # first model left of its line
-                fontsize="small",
-            )
-    ax_z.axhline(0.0, color="k", lw=0.5)
-    ax_z.set_ylabel("damping ratio ζ = −Re λ/|λ|  (g = 2ζ)")
-    ax_w.set_ylabel("frequency Im λ [rad/s]")
-    ax_w.set_xlabel("flight speed V [m/s]")
-    ax_z.set_title(title or "aeroelastic eigenvalues (quasi-steady strip theory)")
-    for ax in (ax_z, ax_w):
-        ax.grid(True, alpha=0.3)
-    ax_z.legend(loc="best", fontsize="x-small", ncol=2)
-    fig.tight_layout()
-    with atomic_open(path_png, "wb") as fh:
-        fig.savefig(fh, format="png", dpi=dpi)
-    return Path(path_png)
-
-
-# ---------------------------------------------------------------------------------------
-# command line (wired by avc_mj.cli.main as `avc-mj stability`)
-# ---------------------------------------------------------------------------------------
+    return plot(*args, **kwargs)
 
 
 def parse_speeds(text: str) -> np.ndarray:
@@ -551,66 +561,3 @@ def parse_speeds(text: str) -> np.ndarray:
     if not 2 <= n <= 10000:
         raise ArgumentError("--speeds", text, allowed + " (and >= 2 points)")
     return a + step * np.arange(n)
-
-
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """Arguments of ``avc-mj stability``."""
-    parser.add_argument("wing", help="wing TOML file with an [aero] table")
-    parser.add_argument(
-        "--speeds", default=None, metavar="A:B:STEP", help="speed sweep, m/s (default 0.1 V..4 V)"
-    )
-    parser.add_argument("--model", choices=(*MODELS, "both"), default="both")
-    parser.add_argument("--json", action="store_true", help="print the critical speeds as JSON")
-    parser.add_argument("--plot", default=None, metavar="FILE.png", help="write a V-g/V-ω plot")
-    parser.add_argument("--bending-modes", type=int, default=DEFAULT_BENDING_MODES)
-    parser.add_argument("--torsion-modes", type=int, default=DEFAULT_TORSION_MODES)
-    parser.add_argument("--segments", type=int, default=None, help="MuJoCo segments (file's)")
-    parser.add_argument(
-        "--resolution", type=float, default=DEFAULT_RESOLUTION_M_S, help="bisection tolerance, m/s"
-    )
-
-
-def _table(wing: WingConfig, name: str, res: StabilityResult, columns: int = 4) -> str:
-    sw = res.sweep
-    ks = sw.lowest_branches(columns)
-    head = f"{'V m/s':>9}" + "".join(
-        f"  {f'w{r + 1} rad/s':>10} {f'zeta{r + 1}':>8}" for r in range(len(ks))
-    )
-    lines = [f"wing: {wing.name}   model: {name}", head]
-    for i, v in enumerate(sw.speeds_m_s):
-        cells = "".join(
-            f"  {sw.omega_rad_s[i, k]:>10.4g} {sw.damping_ratio[i, k]:>8.4f}" for k in ks
-        )
-        lines.append(f"{v:>9.4g}{cells}")
-    s = res.summary()
-    div, flu, om = s["divergence_speed_m_s"], s["flutter_speed_m_s"], s["flutter_omega_rad_s"]
-    lines.append(f"divergence: {'none in range' if div is None else f'{div:.4f} m/s'}")
-    lines.append(
-        "flutter:    " + ("none in range" if flu is None else f"{flu:.4f} m/s at {om:.4f} rad/s")
-    )
-    return "\n".join(lines)
-
-
-def run_cli(args: argparse.Namespace) -> int:
-    """Run ``avc-mj stability`` (see :func:`add_arguments`); returns the exit status."""
-    wing = load_wing(args.wing)
-    speeds = parse_speeds(args.speeds) if args.speeds else default_speeds(wing)
-    names = MODELS if args.model == "both" else (args.model,)
-    options = {
-        "modal": {"n_bending": args.bending_modes, "n_torsion": args.torsion_modes},
-        "mujoco": {"segments": args.segments},
-    }
-    results = {
-        name: analyze(wing, speeds, name, args.resolution, **options[name]) for name in names
-    }
-    if args.plot:
-        plot_stability(args.plot, results, title=f"{wing.name}: aeroelastic eigenvalues")
-    if args.json:
-        print(json.dumps({name: res.summary() for name, res in results.items()}, indent=2))
-    elif args.plot:
-        for name, res in results.items():
-            print(f"{name}: {json.dumps(res.summary())}")
-        print(f"plot: {args.plot}")
-    else:
-        print("\n\n".join(_table(wing, name, res) for name, res in results.items()))
-    return 0

@@ -14,6 +14,9 @@ from avc_mj.config.tomlcheck import Table
 from avc_mj.core.errors import ArgumentError, ConfigError
 
 _AERO_FILE = "<aero>"
+#: ``[aero] theory``: quasi-steady strip theory (thesis Eq. 3.13, C(k) = 1) or unsteady strip
+#: theory (Wagner lag, Küssner gust penetration, apparent mass; docs/aerodynamics.md).
+THEORIES = ("quasi_steady", "unsteady")
 FloatArray = NDArray[np.float64]
 
 
@@ -114,6 +117,14 @@ class AeroParams:
         Default True. Without them quasi-steady strip theory has negative torsional
         aerodynamic damping at every speed once the elastic axis lies aft of the quarter
         chord (docs/aerodynamics.md).
+    theory : {"quasi_steady", "unsteady"}
+        Strip model (:data:`THEORIES`). Default "quasi_steady" (the thesis's model).
+        "unsteady": R.T. Jones's two-state Wagner lag of the circulatory lift, Küssner
+        gust-penetration states and the apparent mass (docs/aerodynamics.md).
+    apparent_mass : bool
+        With ``theory = "unsteady"``: add the non-circulatory acceleration terms (the air's
+        apparent mass pi rho b^2 at mid-chord and pitch inertia pi rho b^4 / 8). Default
+        True (Theodorsen's theory); ignored by the quasi-steady theory.
     """
 
     rho_kg_m3: float
@@ -128,6 +139,8 @@ class AeroParams:
     pitch_rate_point_chord: float = 0.75
     aileron: AileronParams | None = None
     noncirculatory_rate_terms: bool = True
+    theory: str = "quasi_steady"
+    apparent_mass: bool = True
 
     def __post_init__(self) -> None:
         for name in (
@@ -147,6 +160,8 @@ class AeroParams:
             raise ConfigError(_AERO_FILE, "rho_kg_m3", self.rho_kg_m3, "> 0")
         if self.speed_m_s < 0.0:
             raise ConfigError(_AERO_FILE, "speed_m_s", self.speed_m_s, ">= 0")
+        if self.theory not in THEORIES:
+            raise ConfigError(_AERO_FILE, "theory", self.theory, f"one of {THEORIES}")
         if self.aileron is not None and not isinstance(self.aileron, AileronParams):
             raise ConfigError(_AERO_FILE, "aileron", self.aileron, "an AileronParams or None")
 
@@ -155,10 +170,20 @@ class AeroParams:
         """Dynamic pressure ``q = rho V^2 / 2`` in Pa."""
         return 0.5 * self.rho_kg_m3 * self.speed_m_s**2
 
+    @property
+    def unsteady(self) -> bool:
+        """True for ``theory = "unsteady"``."""
+        return self.theory == "unsteady"
+
 
 def read_aero_table(t: Table, span_m: float) -> AeroParams:
     """Validate ``[aero]`` (fixed keys: rho_kg_m3, speed_m_s, lift_slope_per_rad,
-    aero_center_chord) and build the strip-theory parameters."""
+    aero_center_chord) and build the strip-theory parameters.
+
+    ``span_m`` is the half-span in m (an object with a ``span_m`` attribute, such as the
+    wing's structure, is accepted too).
+    """
+    span_m = float(getattr(span_m, "span_m", span_m))
     rho = t.get_positive("rho_kg_m3")
     speed = t.get_float("speed_m_s", min=0.0)
     slope = t.get_positive("lift_slope_per_rad")
@@ -170,6 +195,8 @@ def read_aero_table(t: Table, span_m: float) -> AeroParams:
     cm0 = t.get_float("cm0_ac", 0.0)
     rate_point = t.get_float("pitch_rate_point_chord", 0.75, min=0.0, max=1.0)
     noncirc = t.get_bool("noncirculatory_rate_terms", True)
+    theory = t.get_str("theory", "quasi_steady", choices=THEORIES)
+    apparent = t.get_bool("apparent_mass", True)
     ail_t = t.get_table("aileron")
     aileron = None
     if ail_t is not None:
@@ -195,4 +222,53 @@ def read_aero_table(t: Table, span_m: float) -> AeroParams:
         pitch_rate_point_chord=rate_point,
         aileron=aileron,
         noncirculatory_rate_terms=noncirc,
+        theory=theory,
+        apparent_mass=apparent,
     )
+
+
+# ---------------------------------------------------------------------------------------
+# the International Standard Atmosphere (ISO 2533:1975 / ICAO Doc 7488), 0 to 32 km
+# ---------------------------------------------------------------------------------------
+
+#: ISA sea-level pressure (Pa) and temperature (K), specific gas constant of air (J/(kg K))
+#: and standard gravity (m/s^2): ISO 2533:1975.
+ISA_P0_PA = 101325.0
+ISA_T0_K = 288.15
+ISA_R_J_KG_K = 287.05287
+ISA_G0_M_S2 = 9.80665
+#: ISA layers (geopotential altitude): (base altitude m, temperature lapse K/m), ISO 2533.
+ISA_LAYERS = ((0.0, -0.0065), (11000.0, 0.0), (20000.0, 0.001), (32000.0, None))
+#: Earth radius of the geopotential conversion h = r z / (r + z), m (ISO 2533).
+ISA_EARTH_RADIUS_M = 6356766.0
+
+
+def isa_density(altitude_m: float) -> float:
+    """ISA air density (kg/m^3) at a geometric altitude ``altitude_m`` (0 to 30 km).
+
+    The altitude is converted to geopotential altitude; then troposphere (lapse −6.5 K/km),
+    tropopause (isothermal from 11 km) and the lower stratosphere (+1 K/km from 20 km),
+    hydrostatic pressure layer by layer, ρ = p / (R T). Checks (ISO 2533 tables): 1.2250
+    at 0, 0.36480 at 11 km, 0.08891 at 20 km.
+    """
+    allowed = "a geometric altitude in [0, 30000] m (ISA)"
+    if (
+        not isinstance(altitude_m, numbers.Real)
+        or isinstance(altitude_m, bool)
+        or not math.isfinite(altitude_m)
+        or not 0.0 <= altitude_m <= 30000.0
+    ):
+        raise ArgumentError("altitude_m", altitude_m, allowed)
+    altitude_m = ISA_EARTH_RADIUS_M * altitude_m / (ISA_EARTH_RADIUS_M + altitude_m)
+    p, t = ISA_P0_PA, ISA_T0_K
+    for (base, lapse), (top, _) in zip(ISA_LAYERS[:-1], ISA_LAYERS[1:], strict=True):
+        dh = min(altitude_m, top) - base
+        if dh <= 0.0:
+            break
+        if lapse == 0.0:
+            p *= math.exp(-ISA_G0_M_S2 * dh / (ISA_R_J_KG_K * t))
+        else:
+            t_new = t + lapse * dh
+            p *= (t_new / t) ** (-ISA_G0_M_S2 / (ISA_R_J_KG_K * lapse))
+            t = t_new
+    return p / (ISA_R_J_KG_K * t)

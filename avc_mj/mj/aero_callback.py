@@ -5,9 +5,10 @@ physics step the callback reads, for each strip, the twist θ (elevation of the 
 axis), the twist rate θ̇ (body angular velocity about its span axis), the plunge rate ẇ (world
 z velocity of the strip's elastic-axis point) and the gust w_g(t)·f(s); evaluates the strip
 loads; and adds their generalized forces to ``qfrc_passive``. The loads are the affine map of
-:mod:`avc_mj.physics.aero` (quasi-steady strip theory is affine in θ, θ̇, ẇ, w_g): its coefficients
-are taken from :func:`avc_mj.physics.aero.strip_loads_linear` and :func:`avc_mj.physics.aero.strip_loads_steady`
-at the strips' chord and elastic axis, so no aerodynamic formula is written here.
+:mod:`avc_mj.physics.aero` (quasi-steady strip theory is affine in θ, θ̇, ẇ, w_g): its
+coefficients are taken from :func:`avc_mj.physics.aero.strip_loads_linear` and
+:func:`avc_mj.physics.aero.strip_loads_steady` at the strips' chord and elastic axis, so no
+aerodynamic formula is written here.
 
 Generalized forces: for a hinge chain the Jacobian transpose of a force F at p and a couple τ
 on body b is, on a hinge with world axis a through anchor x that carries b,
@@ -28,15 +29,13 @@ acts only on its own model.
 
 from __future__ import annotations
 
-import contextlib
 import math
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 
 import mujoco
 import numpy as np
 
 from avc_mj.config.aero import AeroParams
-from avc_mj.core.errors import AvcMjError
 from avc_mj.mj.build import WingModel
 from avc_mj.physics.aero import strip_loads_linear, strip_loads_steady
 from avc_mj.physics.gusts import SpanwiseDistribution
@@ -50,9 +49,6 @@ except ImportError:  # pragma: no cover - numba is a declared dependency
     _HAVE_NUMBA = False
 
 GustFunction = Callable[[float], float]
-
-#: Installed callbacks by the address of their MjModel (see :func:`installed`).
-_REGISTRY: dict[int, AeroCallback] = {}
 
 
 def _strip_kernel(
@@ -328,42 +324,3 @@ class AeroCallback:
     def strip_loads_now(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Lift (N/m), moment about the EA (N·m/m) and drag of each strip at the last call."""
         return self.state[:, 4].copy(), self.state[:, 5].copy(), self.coef[10].copy()
-
-
-def _dispatch(m: mujoco.MjModel, d: mujoco.MjData) -> None:
-    """The process-global ``mjcb_passive``: the callback registered for ``m``, if any."""
-    callback = _REGISTRY.get(m._address)
-    if callback is not None:
-        callback.apply(d)
-
-
-@contextlib.contextmanager
-def installed(callback: AeroCallback) -> Iterator[AeroCallback]:
-    """Register ``callback`` for its model in MuJoCo's process-global ``mjcb_passive``.
-
-    Several callbacks (one per model) can be installed at once; each acts on its own model.
-    Build (compile) models before entering: MuJoCo's compiler runs the passive callback
-    on an internal model that the Python bindings cannot wrap, and compiling fails.
-    Raises if a different callback is already installed for the same model; restores the
-    previous passive callback (normally none) when the last one leaves, also on error.
-    """
-    key = callback._address
-    other = _REGISTRY.get(key)
-    if other is callback:  # nested use of the same callback
-        yield callback
-        return
-    if other is not None:
-        raise AvcMjError(
-            f"an aerodynamic callback is already installed for model '{other.wm.wing.name}' "
-            "(one callback per model)"
-        )
-    previous = mujoco.get_mjcb_passive() if not _REGISTRY else None
-    if not _REGISTRY:
-        mujoco.set_mjcb_passive(_dispatch)
-    _REGISTRY[key] = callback
-    try:
-        yield callback
-    finally:
-        del _REGISTRY[key]
-        if not _REGISTRY:
-            mujoco.set_mjcb_passive(previous)

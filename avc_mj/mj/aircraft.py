@@ -71,7 +71,7 @@ class AircraftMJ:
 
     @property
     def wing(self) -> types.SimpleNamespace:
-        """For messages of :func:`avc_mj.mj.aero_callback.installed`."""
+        """For messages of :func:`avc_mj.mj.callbacks.installed`."""
         return types.SimpleNamespace(name=self.config.name)
 
     @property

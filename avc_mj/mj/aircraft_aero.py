@@ -11,7 +11,7 @@ actuator like the control surfaces); the loads from
 the section's own frame, lift normal to it, drag along it, no small angles); and
 ``mj_applyFT`` of the force at the a.c. and the couple onto ``qfrc_passive`` (the full
 Jacobian transpose of the tree). Register it with
-:func:`avc_mj.mj.aero_callback.installed`. A lag-state (unsteady) theory plugs in by
+:func:`avc_mj.mj.callbacks.installed`. A lag-state (unsteady) theory plugs in by
 replacing :meth:`AircraftAero.apply`'s call to ``strip_forces``.
 """
 

@@ -27,9 +27,9 @@ import mujoco
 import numpy as np
 
 from avc_mj.controllers import signals as sig
-from avc_mj.mj.aero_callback import installed
 from avc_mj.mj.aircraft import AircraftMJ
 from avc_mj.mj.aircraft_aero import AircraftAero
+from avc_mj.mj.callbacks import installed
 from avc_mj.mj.integrator import temporary_options
 from avc_mj.mj.linearize import _invert_euler
 from avc_mj.physics import flight

@@ -25,8 +25,9 @@ from avc_mj.controllers import signals as sig
 from avc_mj.core.errors import SimulationDiverged
 from avc_mj.core.record import Geometry, Record, record_signals
 from avc_mj.core.watch import LeftRange, ResponseWatch, WatchLimits
-from avc_mj.mj.aero_callback import AeroCallback, installed
+from avc_mj.mj.aero_callback import AeroCallback
 from avc_mj.mj.build import WingModel
+from avc_mj.mj.callbacks import installed
 from avc_mj.physics.gusts import GustField, SpanwiseDistribution, TipForceHistory
 from avc_mj.physics.sections import WingSections
 
