@@ -8,14 +8,20 @@ towards the leading edge, normal), the world velocity of its rate point from the
 wind (a vertical gust ``w_gust``, uniform over the aircraft, read from its zero-gear
 actuator like the control surfaces); the loads from
 :func:`avc_mj.physics.flight.strip_forces` (angle of attack from the relative wind in
-the section's own frame, lift normal to it, drag along it, no small angles); and
-``mj_applyFT`` of the force at the a.c. and the couple onto ``qfrc_passive`` (the full
-Jacobian transpose of the tree). Register it with
+the section's own frame, lift normal to it, drag along it, no small angles); the
+resultant on each body (forces summed, couples plus the moments of the forces about the
+body's centre of mass) is written to ``xfrc_applied``, which MuJoCo maps through the full
+Jacobian transpose of the tree in the same step (``mj_xfrcAccumulate``, after the passive
+forces; equal to ``mj_applyFT`` per strip to round-off, docs MUJOCO_4 "Strip-theory
+forces"), so ``mj_rnePostConstraint``'s interaction forces ``cfrc_int`` see the air
+loads (the root loads of :mod:`avc_mj.analysis.aircraft_loads`). Register it with
 :func:`avc_mj.mj.aero_callback.installed`. A lag-state (unsteady) theory plugs in by
 replacing :meth:`AircraftAero.apply`'s call to ``strip_forces``.
 """
 
 from __future__ import annotations
+
+from collections.abc import Callable
 
 import mujoco
 import numpy as np
@@ -57,6 +63,14 @@ class AircraftAero:
         self._ctrl = [ac.control_actuators[k] for k in ("elevator", "aileron", "rudder")]
         self._gust = ac.control_actuators["w_gust"]
         self.last_alpha_rad = np.zeros(self.table.n)
+        #: World-frame wind at each strip (m/s), set by the caller (zero: still air).
+        self.wind_m_s = np.zeros((self.table.n, 3))
+        #: Optional ``wind_field(t_s, rate_points_world_m) -> (n, 3)`` wind (m/s), a gust
+        #: field the aircraft flies through (:mod:`avc_mj.mj.aircraft_sim`).
+        self.wind_field: Callable[[float, np.ndarray], np.ndarray] | None = None
+        #: Air force (N) of each strip at its a.c., world frame, from the last call.
+        self.last_force_n = np.zeros((self.table.n, 3))
+        self._unique_bodies, self._body_slot = np.unique(self.bodies, return_inverse=True)
 
     def apply(self, d: mujoco.MjData) -> None:
         """Add the strip loads' generalized forces of the current state to ``qfrc_passive``."""
@@ -69,6 +83,9 @@ class AircraftAero:
         pr = p - t.rate_aft_m[:, None] * xs
         v = cvel[:, 3:] + np.cross(cvel[:, :3], pr - d.subtree_com[self.root_body])
         v[:, 2] -= d.ctrl[self._gust]
+        v -= self.wind_m_s
+        if self.wind_field is not None:
+            v -= self.wind_field(d.time, pr)
         delta = flight.strip_deflections(t, d.ctrl[self._ctrl])
         alpha, fc, fn, mo = flight.strip_forces(
             np.sum(v * xs, axis=1),
@@ -88,7 +105,12 @@ class AircraftAero:
         F = (fc[:, None] * xs + fn[:, None] * ns) * t.width_m[:, None]
         tau = (mo * t.width_m)[:, None] * np.cross(xs, ns)
         pac = p + t.ac_fwd_m[:, None] * xs
-        m = self.ac.model
-        qfrc = d.qfrc_passive
-        for k in range(t.n):
-            mujoco.mj_applyFT(m, d, F[k], tau[k], pac[k], int(b[k]), qfrc)
+        self.last_force_n[:] = F
+        ub, slot = self._unique_bodies, self._body_slot
+        tau = tau + np.cross(pac - d.xipos[b], F)
+        f_b = np.zeros((len(ub), 3))
+        t_b = np.zeros((len(ub), 3))
+        np.add.at(f_b, slot, F)
+        np.add.at(t_b, slot, tau)
+        d.xfrc_applied[ub, :3] = f_b
+        d.xfrc_applied[ub, 3:] = t_b

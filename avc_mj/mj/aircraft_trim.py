@@ -28,7 +28,7 @@ import numpy as np
 
 from avc_mj.controllers import signals as sig
 from avc_mj.mj.aero_callback import installed
-from avc_mj.mj.aircraft import AircraftMJ
+from avc_mj.mj.aircraft import CONTROL_INPUTS, AircraftMJ
 from avc_mj.mj.aircraft_aero import AircraftAero
 from avc_mj.mj.integrator import temporary_options
 from avc_mj.mj.linearize import _invert_euler
@@ -36,6 +36,8 @@ from avc_mj.physics import flight
 
 #: Load levels of the continuation (numerical, not physical).
 CONTINUATION = (0.25, 0.5, 0.75, 1.0)
+#: Step of the central differences of the callback-read inputs (rad, m/s; numerical).
+CONTROL_FD_STEP = 1e-6
 #: Converged: every generalized force residual below this fraction of the weight (N, N·m).
 RESIDUAL_OF_WEIGHT = 1e-8
 
@@ -163,6 +165,21 @@ def linearize(ac: AircraftMJ, tr: MJTrim, eps: float = 1e-6) -> control.StateSpa
         mujoco.mj_fullM(m, d, M)
         mujoco.mjd_transitionFD(m, d, eps, True, Ad, Bd, None, None)
     Ac, Bc = _invert_euler(m, M, Ad, Bd, m.opt.timestep)
+    # The callback reads the control surfaces and w_gust from ctrl, but mjd_transitionFD
+    # skips the passive stage for control perturbations (positions and velocities are
+    # unchanged), so their columns come out zero: take them from central differences of
+    # qacc with the full pipeline instead (continuous B = [0; dq̈/du]).
+    with installed(cb):
+        for name in CONTROL_INPUTS:
+            a = ac.control_actuators[name]
+            acc = []
+            for h in (CONTROL_FD_STEP, -CONTROL_FD_STEP):
+                d.qpos[:], d.qvel[:], d.ctrl[:] = tr.qpos, tr.qvel, tr.ctrl
+                d.ctrl[a] += h
+                mujoco.mj_forward(m, d)
+                acc.append(d.qacc.copy())
+            Bc[:, a] = 0.0
+            Bc[nv:, a] = (acc[0] - acc[1]) / (2 * CONTROL_FD_STEP)
     T = flight.flight_state_transform(tr.pitch_rad, tr.speed_m_s, nv - 6)
     A = T @ Ac @ np.linalg.inv(T)
     cols = ac.input_actuators()
