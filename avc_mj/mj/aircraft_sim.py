@@ -268,8 +268,9 @@ def gust_columns(
 def root_loads(ac: AircraftMJ, d: mujoco.MjData) -> dict[str, float]:
     """Root loads of both wings (call after ``mj_forward`` with the aero callback).
 
-    Clamp reaction at s = 0 (the wing-root stub on the fuselage): the wrench the fuselage
-    exerts on stub + chain (``cfrc_int`` of the stub, moved to the body origin), in body
+    Clamp reaction at s = 0: the wrench the fuselage exerts on the half-wing (``cfrc_int``
+    of its two children, the root stub and the chain's first segment, moved to the body
+    origin), in body
     axes: bending moment ``root_M`` (about body x, positive when it holds the tip up),
     torque ``root_T`` (about the span axis, positive leading edge up), shear ``root_S``
     (along body z, positive up-load). At the root hinge (s = ds/2) the bending moment and
@@ -285,9 +286,12 @@ def root_loads(ac: AircraftMJ, d: mujoco.MjData) -> dict[str, float]:
     origin = d.xpos[ac.body_id]
     out: dict[str, float] = {}
     for side, sign in SIDES:
+        # the wing is two children of the fuselage: the root stub and the chain (seg1)
         stub = ac.stub_bodies[side]
+        seg1 = int(ac.segment_bodies[side][0])
         c = d.subtree_com[int(m.body_rootid[stub])]
-        tau_c, f = d.cfrc_int[stub, :3], d.cfrc_int[stub, 3:]
+        wrench = d.cfrc_int[stub] + d.cfrc_int[seg1]
+        tau_c, f = wrench[:3], wrench[3:]
         tau = tau_c + np.cross(c - origin, f)
         tb, fb = r0.T @ tau, r0.T @ f
         out[f"root_M_{side}_nm"] = float(sign * tb[0])

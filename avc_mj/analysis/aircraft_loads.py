@@ -1,0 +1,121 @@
+"""What the aircraft study reports: peaks and RMS of the responses and root loads, the
+closed-loop eigenvalue table (thesis Table 4.3 for the aircraft), NRMSE between two runs.
+
+Root loads come from :func:`avc_mj.mj.aircraft_sim.root_loads` (clamp reaction at the
+wing root, and at the root hinge the host structure's elastic part and the patches' own
+moment apart); here they are reduced to statistics of the perturbation about the trim
+value (the first sample).
+"""
+
+from __future__ import annotations
+
+import control
+import numpy as np
+
+from avc_mj.analysis.aircraft_compare import label_modes, mj_flex_states
+
+#: Signals whose peak and RMS the study reports (perturbations about trim).
+REPORTED = (
+    "tip_w_right_m",
+    "tip_w_left_m",
+    "tip_theta_right_rad",
+    "tip_theta_left_rad",
+    "R_z_m",
+    "pitch_rad",
+    "roll_rad",
+    "yaw_rad",
+    "root_M_right_nm",
+    "root_M_left_nm",
+    "root_T_right_nm",
+    "root_S_right_n",
+    "root_M_host_right_nm",
+    "root_M_patch_right_nm",
+    "root_T_host_right_nm",
+    "root_T_patch_right_nm",
+)
+#: Load signals recorded as totals: their statistics are taken about the first sample.
+ABOUT_TRIM = ("root_",)
+
+
+def response_stats(signals: dict[str, np.ndarray]) -> dict[str, dict[str, float]]:
+    """Peak |Δ| and RMS Δ of :data:`REPORTED` (Δ about the first sample for loads)."""
+    out: dict[str, dict[str, float]] = {}
+    for name in REPORTED:
+        if name not in signals or len(signals[name]) == 0:
+            continue
+        x = np.asarray(signals[name], dtype=float)
+        if name.startswith(ABOUT_TRIM):
+            trim_value = float(x[0])
+            x = x - trim_value
+        else:
+            trim_value = 0.0
+        out[name] = {
+            "peak": float(np.max(np.abs(x))),
+            "rms": float(np.sqrt(np.mean(x**2))),
+            "trim": trim_value,
+        }
+    return out
+
+
+def limit_use(signals: dict[str, np.ndarray], limits) -> dict[str, float]:  # noqa: ANN001
+    """Largest |value| of each actuator against its limit (fractions ≤ 1 when within)."""
+    out = {}
+    if "V_v" in signals and signals["V_v"].size and limits.patch_max_v > 0:
+        out["patch_V_max"] = float(np.max(np.abs(signals["V_v"])))
+        out["patch_V_fraction"] = out["patch_V_max"] / limits.patch_max_v
+    for key, lim in (
+        ("elevator_rad", limits.elevator_max_rad),
+        ("aileron_rad", limits.aileron_max_rad),
+        ("rudder_rad", limits.rudder_max_rad),
+    ):
+        if key in signals and signals[key].size:
+            out[f"{key}_max_abs"] = float(np.max(np.abs(signals[key])))
+            out[f"{key}_fraction"] = out[f"{key}_max_abs"] / lim
+    if "thrust_n" in signals and signals["thrust_n"].size:
+        out["thrust_min_n"] = float(np.min(signals["thrust_n"]))
+        out["thrust_max_n"] = float(np.max(signals["thrust_n"]))
+    return out
+
+
+def nrmse(reference: np.ndarray, other: np.ndarray) -> float:
+    """RMS of the difference over the range (peak to peak) of ``reference``."""
+    n = min(len(reference), len(other))
+    a, b = np.asarray(reference[:n], float), np.asarray(other[:n], float)
+    span = float(np.ptp(a))
+    return float(np.sqrt(np.mean((a - b) ** 2)) / span) if span > 0 else float("nan")
+
+
+def eigen_table(
+    plant: control.StateSpace, mass: np.ndarray, pitch_rad: float, closed: dict[str, np.ndarray]
+) -> dict[str, list[dict]]:
+    """Labelled modes (ω, ζ) of the open loop and of each closed-loop matrix in ``closed``
+    (labels from the kinetic-energy split of :func:`label_modes`, per loop)."""
+    flex = mj_flex_states(plant)
+    out = {"open_loop": label_modes(plant, flex, mass, pitch_rad)}
+    for name, a_cl in closed.items():
+        sys = control.ss(
+            a_cl,
+            np.zeros((a_cl.shape[0], 1)),
+            np.eye(a_cl.shape[0]),
+            0.0,
+            states=list(plant.state_labels),
+        )
+        out[name] = label_modes(sys, flex, mass, pitch_rad)
+    return out
+
+
+def table_markdown(table: dict[str, list[dict]], max_omega_rad_s: float) -> str:
+    """The eigenvalue table as Markdown: per loop, every mode with ω ≤ the bound."""
+    lines = []
+    for loop, modes in table.items():
+        lines.append(f"\n**{loop}** (modes with ω ≤ {max_omega_rad_s:g} rad/s)\n")
+        lines.append("| mode | Re λ (1/s) | Im λ (rad/s) | ω (rad/s) | ζ |")
+        lines.append("|---|---|---|---|---|")
+        for e in modes:
+            if e["omega_rad_s"] > max_omega_rad_s:
+                continue
+            lines.append(
+                f"| {e['label']} | {e['real']:.4g} | {e['imag']:.4g} | "
+                f"{e['omega_rad_s']:.4g} | {e['damping_ratio']:.4f} |"
+            )
+    return "\n".join(lines) + "\n"

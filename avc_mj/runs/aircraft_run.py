@@ -1,0 +1,366 @@
+"""Aircraft scenario runs: design the laws on the MuJoCo first-order model, fly every
+variant in MuJoCo from the trim, write the run folder whole (docs/aircraft_study.md).
+
+:func:`design` is pure (trim, linear model, LQR, piezo damping, their sum, the eigenvalue
+table); :func:`fly_variant` flies one variant; :func:`run_aircraft_scenario` orchestrates
+and writes ``summary.json``, ``timeseries.npz`` (keys ``VARIANT/NAME``), the figures and
+the Rerun recording through :class:`avc_mj.runs.run_folder.RunFolder`.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import control
+import mujoco
+import numpy as np
+
+from avc_mj.analysis import aircraft_loads
+from avc_mj.controllers import signals as sig
+from avc_mj.controllers.state_feedback import StateFeedback
+from avc_mj.core import provenance
+from avc_mj.core.errors import AvcMjError
+from avc_mj.core.files import atomic_save_npz, atomic_write_json, atomic_write_text
+from avc_mj.mj import aircraft_sim as fsim
+from avc_mj.mj.aircraft import AircraftMJ, build_aircraft
+from avc_mj.mj.aircraft_trim import MJTrim, linearize, trim
+from avc_mj.runs import run_folder
+from avc_mj.runs.aircraft_scenario import AircraftScenario
+
+#: Modes listed in the eigenvalue table of the summary and docs (rad/s).
+TABLE_MAX_OMEGA_RAD_S = 80.0
+
+
+@dataclass
+class Design:
+    """Everything designed once per scenario."""
+
+    ac: AircraftMJ
+    trim: MJTrim
+    plant: control.StateSpace
+    inputs: list[str]
+    laws: dict[str, StateFeedback | None]
+    gust: fsim.AircraftGust
+    tip_matrix: np.ndarray
+    gust_matrix: np.ndarray
+    x_wing_m: float
+    x_tail_m: float
+    eigen: dict[str, list[dict]]
+    mode_labels: list[str]
+    eu_singular_values: list[float]
+    design_s: float = 0.0
+    closed_loop_max_real: dict[str, float] = field(default_factory=dict)
+    sampled_radius: dict[str, float] = field(default_factory=dict)
+
+
+def _inputs(ac: AircraftMJ, patterns: tuple[str, ...]) -> list[str]:
+    names = [n for n in ac.input_names() if n != sig.GUST]
+    out = []
+    for pattern in patterns:
+        if pattern.endswith("[*]"):
+            base = pattern[:-3]
+            out += [n for n in names if sig.parse(n)[0] == base and n not in out]
+        elif pattern in names:
+            out.append(pattern)
+        else:
+            raise AvcMjError(f"control.lqr.inputs: {pattern!r} is not an input of {names}")
+    return out
+
+
+def _bounds(sc: AircraftScenario, tr: MJTrim, inputs: list[str]) -> tuple[np.ndarray, np.ndarray]:
+    """Perturbation bounds = absolute limits minus the trim values."""
+    lim = sc.limits
+    lo, hi = [], []
+    for name in inputs:
+        if name == sig.THRUST:
+            lo.append(lim.thrust_min_n - tr.thrust_n)
+            hi.append(lim.thrust_max_n - tr.thrust_n)
+        elif name == sig.ELEVATOR:
+            lo.append(-lim.elevator_max_rad - tr.elevator_rad)
+            hi.append(lim.elevator_max_rad - tr.elevator_rad)
+        elif name == sig.AILERON:
+            lo.append(-lim.aileron_max_rad)
+            hi.append(lim.aileron_max_rad)
+        elif name == sig.RUDDER:
+            lo.append(-lim.rudder_max_rad)
+            hi.append(lim.rudder_max_rad)
+        else:
+            lo.append(-lim.patch_max_v)
+            hi.append(lim.patch_max_v)
+    lo_a, hi_a = np.array(lo), np.array(hi)
+    if np.any(lo_a >= 0) or np.any(hi_a <= 0):
+        bad = inputs[int(np.argmax((lo_a >= 0) | (hi_a <= 0)))]
+        raise AvcMjError(f"{sc.source}: [limits] do not contain the trim value of {bad}")
+    return lo_a, hi_a
+
+
+def design(sc: AircraftScenario, seed: int | None = None) -> Design:
+    """Trim, linearise, design the laws, build the eigenvalue table (pure)."""
+    t0 = time.perf_counter()
+    ac = build_aircraft(sc.aircraft)
+    tr = trim(ac)
+    if not tr.converged:
+        raise AvcMjError(f"{sc.source}: the aircraft did not trim (residual {tr.residual:.3g})")
+    plant = linearize(ac, tr)
+    names = list(plant.state_labels)
+    inputs = _inputs(ac, sc.lqr_inputs)
+    lo, hi = _bounds(sc, tr, inputs)
+    period = sc.control_period_s
+    lqr = StateFeedback.lqr(
+        plant,
+        inputs=inputs,
+        state_scales=sc.state_scales,
+        input_scales=sc.input_scales,
+        period_s=period,
+        lower=lo,
+        upper=hi,
+        name="LQR",
+    )
+    phi, filt, labels = fsim.wing_modal_basis(ac, tr, sc.bending_modes, sc.torsion_modes)
+    eu = fsim.patch_force_matrix(ac, tr)
+    damping = fsim.wing_damping_matrix(ac)
+    rates = [n for n in names if sig.parse(n)[0] == sig.JOINT_VELOCITY]
+    volts = [n for n in inputs if sig.parse(n)[0] == sig.VOLTAGE]
+    piezo = StateFeedback.piezo_damping(
+        plant,
+        inputs=inputs,
+        voltage_inputs=volts,
+        rate_states=rates,
+        eu=phi.T @ eu,
+        damping=phi.T @ damping @ phi,
+        rate_map=filt,
+        psi=sc.psi,
+        pinv_rtol=sc.pinv_rtol,
+        period_s=period,
+        lower=lo,
+        upper=hi,
+        name="piezo damping",
+    )
+    laws: dict[str, StateFeedback | None] = {
+        "open_loop": None,
+        "piezo_damping": piezo,
+        "lqr": lqr,
+        "lqr_piezo": lqr + piezo,
+    }
+    gust = fsim.AircraftGust(sc.gust_field(seed), sc.gust_direction, sc.gust_symmetry)
+    gust_matrix, xw, xt = fsim.gust_columns(ac, tr, gust)
+    d = mujoco.MjData(ac.model)
+    d.qpos[:] = tr.qpos
+    mujoco.mj_forward(ac.model, d)
+    mass = np.zeros((ac.model.nv, ac.model.nv))
+    mujoco.mj_fullM(ac.model, d, mass)
+    closed = {k: law.closed_loop_matrix(plant) for k, law in laws.items() if law is not None}
+    eigen = aircraft_loads.eigen_table(plant, mass, tr.pitch_rad, closed)
+    out = Design(
+        ac=ac,
+        trim=tr,
+        plant=plant,
+        inputs=inputs,
+        laws=laws,
+        gust=gust,
+        tip_matrix=fsim.tip_output_matrix(ac, tr, names),
+        gust_matrix=gust_matrix,
+        x_wing_m=float(xw),
+        x_tail_m=float(xt),
+        eigen=eigen,
+        mode_labels=labels,
+        eu_singular_values=np.linalg.svd(phi.T @ eu, compute_uv=False).tolist(),
+    )
+    out.closed_loop_max_real["open_loop"] = float(np.max(np.linalg.eigvals(plant.A).real))
+    for k, a in closed.items():
+        out.closed_loop_max_real[k] = float(np.max(np.linalg.eigvals(a).real))
+        try:
+            out.sampled_radius[k] = laws[k].check_sampled(plant)
+        except ValueError as exc:  # reported, not fatal: the summary says which loop
+            out.sampled_radius[k] = float("nan")
+            out.sampled_radius[f"{k}_error"] = str(exc)  # type: ignore[assignment]
+    out.design_s = time.perf_counter() - t0
+    return out
+
+
+def options(sc: AircraftScenario) -> fsim.FlightOptions:
+    return fsim.FlightOptions(
+        duration_s=sc.duration_s,
+        sample_period_s=sc.sample_period_s,
+        frame_period_s=sc.frame_period_s,
+        max_hinge_angle_rad=sc.max_hinge_angle_rad,
+    )
+
+
+def fly_variant(sc: AircraftScenario, des: Design, variant: str) -> fsim.FlightRecord:
+    """One variant flown in MuJoCo from the trim."""
+    return fsim.fly(
+        des.ac,
+        des.trim,
+        list(des.plant.state_labels),
+        options(sc),
+        controller=des.laws[variant],
+        gust=des.gust,
+        name=variant,
+    )
+
+
+def fly_variant_linear(sc: AircraftScenario, des: Design, variant: str) -> fsim.FlightRecord:
+    """The same variant on the first-order model (substeps of the MuJoCo time step)."""
+    return fsim.fly_linear(
+        des.plant,
+        des.tip_matrix,
+        des.gust_matrix,
+        des.x_wing_m,
+        des.x_tail_m,
+        options(sc),
+        float(des.ac.model.opt.timestep),
+        controller=des.laws[variant],
+        gust=des.gust,
+        name=f"{variant}_linear",
+    )
+
+
+def npz_arrays(records: list[fsim.FlightRecord]) -> dict[str, np.ndarray]:
+    """``VARIANT/NAME`` arrays of every record (``V_v`` is (n, 24))."""
+    out = {}
+    for rec in records:
+        for k, v in rec.signals.items():
+            out[f"{rec.name}/{k}"] = v
+    return out
+
+
+def summary_dict(
+    sc: AircraftScenario, des: Design, records: list[fsim.FlightRecord], seed: int
+) -> dict[str, Any]:
+    tr = des.trim
+    variants = {}
+    for rec in records:
+        variants[rec.name] = {
+            "status": rec.status,
+            "status_detail": rec.status_detail,
+            "flown_s": float(rec.signals["t_s"][-1]) if len(rec.signals.get("t_s", [])) else 0.0,
+            "wall_s": rec.wall_s,
+            "clipped_samples": rec.clipped_samples,
+            "stats": aircraft_loads.response_stats(rec.signals),
+            "limits": aircraft_loads.limit_use(rec.signals, sc.limits),
+        }
+    return {
+        "scenario": sc.name,
+        "kind": "aircraft",
+        "description": sc.description,
+        "aircraft": sc.aircraft.name,
+        "segments": sc.aircraft.model.segments,
+        "aero_theory": sc.aero_theory,
+        "seed": seed,
+        "trim": {
+            "speed_m_s": tr.speed_m_s,
+            "pitch_rad": tr.pitch_rad,
+            "elevator_rad": tr.elevator_rad,
+            "thrust_n": tr.thrust_n,
+            "residual": tr.residual,
+        },
+        "gust": {**sc.gust_table, "direction": sc.gust_direction, "symmetry": sc.gust_symmetry},
+        "gust_offsets_m": {"wing": des.x_wing_m, "tail": des.x_tail_m},
+        "control": {
+            "period_s": sc.control_period_s,
+            "inputs": des.inputs,
+            "psi": sc.psi,
+            "pinv_rtol": sc.pinv_rtol,
+            "piezo_modes": des.mode_labels,
+            "eu_modal_singular_values": des.eu_singular_values,
+            "max_real_eig": des.closed_loop_max_real,
+            "sampled_spectral_radius": des.sampled_radius,
+        },
+        "eigenvalues": des.eigen,
+        "variants": variants,
+        "design_s": des.design_s,
+        "provenance": {
+            "versions": provenance.versions(),
+            "git_commit": provenance.git_commit(),
+            "scenario_sha256": provenance.sha256_text(sc.text),
+            "aircraft_sha256": provenance.sha256_text(sc.aircraft_text),
+        },
+    }
+
+
+@dataclass
+class AircraftRunResult:
+    scenario: AircraftScenario
+    out_dir: Path
+    design: Design | None = None
+    records: list[fsim.FlightRecord] = field(default_factory=list)
+    summary: dict[str, Any] = field(default_factory=dict)
+    files: list[Path] = field(default_factory=list)
+
+
+def run_aircraft_scenario(
+    sc: AircraftScenario,
+    out_dir: Path,
+    *,
+    seed: int | None = None,
+    rerun: bool | None = None,
+    progress: bool = True,
+    overwrite: bool = False,
+) -> AircraftRunResult:
+    """Design, fly every variant, write the run folder whole (module docstring)."""
+    folder = run_folder.RunFolder(Path(out_dir), overwrite=overwrite)
+    seed = sc.seed if seed is None else seed
+    result = AircraftRunResult(sc, folder.staging)
+    try:
+        des = design(sc, seed)
+        result.design = des
+        for variant in sc.variants:
+            if progress:
+                print(f"  flying {variant} ...", flush=True)
+            rec = fly_variant(sc, des, variant)
+            result.records.append(rec)
+            if progress:
+                print(f"    {rec.status} in {rec.wall_s:.1f} s {rec.status_detail}", flush=True)
+    except BaseException:
+        folder.discard()
+        raise
+    with run_folder.deferred_interrupts():
+        try:
+            result.summary = summary_dict(sc, des, result.records, seed)
+            written = write_outputs(result, folder.staging, sc.rerun if rerun is None else rerun)
+            final = folder.commit()
+        except BaseException:
+            folder.discard()
+            raise
+    result.out_dir = final
+    result.files = [final / p.relative_to(folder.staging) for p in written]
+    return result
+
+
+def write_outputs(result: AircraftRunResult, where: Path, rerun: bool) -> list[Path]:
+    from avc_mj.results import aircraft_plots
+
+    sc, des = result.scenario, result.design
+    files = [
+        atomic_write_json(where / "summary.json", result.summary),
+        atomic_save_npz(where / "timeseries.npz", **npz_arrays(result.records)),
+        atomic_write_text(where / "scenario.toml", sc.text),
+        atomic_write_text(
+            where / "eigenvalues.md",
+            aircraft_loads.table_markdown(des.eigen, TABLE_MAX_OMEGA_RAD_S),
+        ),
+    ]
+    files += aircraft_plots.write_figures(where, result.records)
+    if rerun:
+        from avc_mj.results import aircraft_rerun
+
+        files.append(
+            aircraft_rerun.write_recording(
+                where / "recording.rrd", des.ac, result.records, scenario_markdown(sc, des)
+            )
+        )
+    return files
+
+
+def scenario_markdown(sc: AircraftScenario, des: Design) -> str:
+    return (
+        f"# {sc.name}\n\n{sc.description}\n\n"
+        f"Aircraft `{sc.aircraft.name}`, {sc.aircraft.model.segments} segments a wing, "
+        f"{sc.aero_theory} air, trim {np.degrees(des.trim.pitch_rad):.3g}° pitch, "
+        f"elevator {np.degrees(des.trim.elevator_rad):.3g}°, thrust {des.trim.thrust_n:.4g} N.\n"
+        + aircraft_loads.table_markdown(des.eigen, TABLE_MAX_OMEGA_RAD_S)
+    )

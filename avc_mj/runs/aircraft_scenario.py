@@ -1,0 +1,223 @@
+"""Aircraft scenario files: the whole UAV flying through a gust, open loop and controlled
+(thesis chapter 4 on the aircraft; docs/aircraft_study.md, "Scenario file").
+
+Layout (every key checked by :class:`avc_mj.config.tomlcheck.Table`; defaults in brackets)::
+
+    name, description, aircraft = "aircraft/thesis_uav.toml", seed [0]
+    variants = ["open_loop", "piezo_damping", "lqr", "lqr_piezo"]   [all four]
+    [model]       segments [the aircraft file's]
+    [aero]        theory ["quasi_steady"]  (the only aircraft theory today)
+    [simulation]  duration_s, sample_period_s [0.01], frame_period_s [0.05],
+                  max_hinge_angle_rad [1.0]
+    [limits]      thrust_min_n [0], thrust_max_n, elevator_max_rad, aileron_max_rad,
+                  rudder_max_rad  (travel ± about zero; patch voltage: the wing file's
+                  field limit × patch thickness)
+    [control]     period_s;
+      [control.lqr]            inputs [thrust, elevator, aileron, rudder, V[*]],
+                               [control.lqr.state_scales], [control.lqr.input_scales]
+      [control.piezo_damping]  psi, pinv_rtol, bending_modes [2], torsion_modes [2]
+    [gust]        a gust table of :func:`avc_mj.physics.gusts.gust_from_dict` (its speed
+                  is the flight speed) plus direction ["vertical"], symmetry ["symmetric"]
+    [outputs]     rerun [true]
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from avc_mj.config.aircraft import AircraftConfig, load_aircraft
+from avc_mj.config.tomlcheck import Table, load_toml
+from avc_mj.physics.gusts import gust_from_dict
+
+VARIANTS = ("open_loop", "piezo_damping", "lqr", "lqr_piezo")
+AERO_THEORIES = ("quasi_steady",)
+DIRECTIONS = ("vertical", "lateral")
+SYMMETRIES = ("symmetric", "antisymmetric")
+DEFAULT_LQR_INPUTS = ("thrust", "elevator", "aileron", "rudder", "V[*]")
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Actuator limits (absolute values, not perturbations)."""
+
+    thrust_min_n: float
+    thrust_max_n: float
+    elevator_max_rad: float
+    aileron_max_rad: float
+    rudder_max_rad: float
+    patch_max_v: float
+
+
+@dataclass(frozen=True)
+class AircraftScenario:
+    """One validated aircraft scenario file."""
+
+    name: str
+    description: str
+    source: str
+    text: str
+    aircraft: AircraftConfig
+    aircraft_text: str
+    seed: int
+    variants: tuple[str, ...]
+    aero_theory: str
+    duration_s: float
+    sample_period_s: float
+    frame_period_s: float
+    max_hinge_angle_rad: float
+    limits: Limits
+    control_period_s: float
+    lqr_inputs: tuple[str, ...]
+    state_scales: dict[str, float]
+    input_scales: dict[str, float]
+    psi: float
+    pinv_rtol: float
+    bending_modes: int
+    torsion_modes: int
+    gust_table: dict[str, Any] = field(default_factory=dict)
+    gust_direction: str = "vertical"
+    gust_symmetry: str = "symmetric"
+    rerun: bool = True
+
+    def gust_field(self, seed: int | None = None):  # noqa: ANN201 (a GustField)
+        """The gust of the ``[gust]`` table at the flight speed (``seed`` replaces a
+        Dryden record's seed)."""
+        table = dict(self.gust_table)
+        if seed is not None and "seed" in table:
+            table["seed"] = int(seed)
+        return gust_from_dict(
+            table, file=self.source, field="gust", speed_m_s=self.aircraft.flight.speed_m_s
+        )
+
+
+def is_aircraft_scenario(path: str | Path) -> bool:
+    """True when a TOML file is an aircraft scenario (it names an ``aircraft`` file)."""
+    data = load_toml(path)
+    return isinstance(data.get("aircraft"), str)
+
+
+def _scales(t: Table | None, what: str) -> dict[str, float]:
+    out: dict[str, float] = {}
+    if t is None:
+        return out
+    for key in list(t.data):
+        out[key] = t.get_positive(key)
+    t.finish()
+    if not out:
+        raise t.error(what, {}, "at least one pattern = scale")
+    return out
+
+
+def load_aircraft_scenario(path: str | Path) -> AircraftScenario:
+    """Read and validate an aircraft scenario (its aircraft file relative to it)."""
+    path = Path(path)
+    text = path.read_text(encoding="utf-8")
+    src = str(path)
+    top = Table(load_toml(path), src)
+    name = top.get_str("name")
+    description = top.get_str("description", "")
+    rel = top.get_str("aircraft")
+    ac_path = path.parent / rel
+    if not ac_path.is_file():
+        raise top.error("aircraft", rel, f"an aircraft file relative to {path.parent}")
+    cfg = load_aircraft(ac_path)
+    seed = top.get_int("seed", 0, min=0)
+    raw_variants = top._raw("variants", list(VARIANTS))
+    if not isinstance(raw_variants, list) or not raw_variants:
+        raise top.error("variants", raw_variants, f"a non-empty list from {list(VARIANTS)}")
+    for v in raw_variants:
+        if v not in VARIANTS:
+            raise top.error("variants", v, f"names from {list(VARIANTS)}")
+    mt = top.get_table("model")
+    if mt is not None:
+        cfg = cfg.with_model(segments=mt.get_int("segments", cfg.model.segments, min=2, max=512))
+        mt.finish()
+    at = top.get_table("aero")
+    theory = "quasi_steady"
+    if at is not None:
+        theory = at.get_str("theory", "quasi_steady", choices=AERO_THEORIES)
+        at.finish()
+    st = top.get_table("simulation", required=True)
+    duration = st.get_positive("duration_s")
+    sample = st.get_positive("sample_period_s", 0.01)
+    frame = st.get_positive("frame_period_s", 0.05)
+    max_hinge = st.get_positive("max_hinge_angle_rad", 1.0)
+    st.finish()
+    lt = top.get_table("limits", required=True)
+    patches = cfg.wing.patches
+    limits = Limits(
+        lt.get_float("thrust_min_n", 0.0, min=0.0),
+        lt.get_positive("thrust_max_n"),
+        lt.get_positive("elevator_max_rad"),
+        lt.get_positive("aileron_max_rad"),
+        lt.get_positive("rudder_max_rad"),
+        float(patches.max_field_v_m * patches.thickness_m) if patches is not None else 0.0,
+    )
+    lt.finish()
+    if limits.thrust_max_n <= limits.thrust_min_n:
+        raise lt.error("thrust_max_n", limits.thrust_max_n, f"> thrust_min_n {limits.thrust_min_n}")
+    ct = top.get_table("control", required=True)
+    period = ct.get_positive("period_s")
+    lq = ct.get_table("lqr", required=True)
+    raw_inputs = lq._raw("inputs", list(DEFAULT_LQR_INPUTS))
+    if not isinstance(raw_inputs, list) or not all(isinstance(x, str) for x in raw_inputs):
+        raise lq.error("inputs", raw_inputs, "a list of input names or patterns (V[*])")
+    state_scales = _scales(lq.get_table("state_scales", required=True), "state_scales")
+    input_scales = _scales(lq.get_table("input_scales", required=True), "input_scales")
+    lq.finish()
+    pz = ct.get_table("piezo_damping", required=True)
+    psi = pz.get_float("psi", min=0.0)
+    rtol = pz.get_float("pinv_rtol", min=0.0, max=1.0, max_exclusive=True)
+    nb = pz.get_int("bending_modes", 2, min=0, max=20)
+    nt = pz.get_int("torsion_modes", 2, min=0, max=20)
+    pz.finish()
+    ct.finish()
+    if period > sample + 1e-12 or abs(sample / period - round(sample / period)) > 1e-9:
+        raise ct.error("period_s", period, f"a divisor of simulation.sample_period_s {sample}")
+    gt = top.get_table("gust", required=True)
+    direction = gt.get_str("direction", "vertical", choices=DIRECTIONS)
+    symmetry = gt.get_str("symmetry", "symmetric", choices=SYMMETRIES)
+    gust_table = {k: v for k, v in gt.data.items() if k not in ("direction", "symmetry")}
+    for k in gust_table:
+        gt.has(k)
+    gt.finish()
+    if direction == "lateral" and symmetry != "symmetric":
+        raise gt.error("symmetry", symmetry, "'symmetric' for a lateral gust")
+    ot = top.get_table("outputs")
+    rerun = True
+    if ot is not None:
+        rerun = ot.get_bool("rerun", True)
+        ot.finish()
+    top.finish()
+    sc = AircraftScenario(
+        name=name,
+        description=description,
+        source=src,
+        text=text,
+        aircraft=cfg,
+        aircraft_text=ac_path.read_text(encoding="utf-8"),
+        seed=seed,
+        variants=tuple(raw_variants),
+        aero_theory=theory,
+        duration_s=duration,
+        sample_period_s=sample,
+        frame_period_s=frame,
+        max_hinge_angle_rad=max_hinge,
+        limits=limits,
+        control_period_s=period,
+        lqr_inputs=tuple(raw_inputs),
+        state_scales=state_scales,
+        input_scales=input_scales,
+        psi=psi,
+        pinv_rtol=rtol,
+        bending_modes=nb,
+        torsion_modes=nt,
+        gust_table=gust_table,
+        gust_direction=direction,
+        gust_symmetry=symmetry,
+        rerun=rerun,
+    )
+    sc.gust_field()  # validate the gust now (errors name the file and gust.<field>)
+    return sc

@@ -1,0 +1,176 @@
+"""Issue 12: the thesis's numerical study on the whole aircraft (docs/aircraft_study.md).
+
+One design of the 16-segment thesis UAV at 25 m/s is shared by the tests (module fixture).
+References: the linear first-order model (the same controller, exact ZOH), MuJoCo's own
+joint forces (load split), the npz the run wrote (the recording).
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+
+from avc_mj.analysis.aircraft_loads import nrmse
+from avc_mj.core.errors import ConfigError
+from avc_mj.mj import aircraft_sim as fsim
+from avc_mj.mj.aero_callback import installed
+from avc_mj.mj.aircraft_aero import AircraftAero
+from avc_mj.runs import aircraft_run
+from avc_mj.runs.aircraft_scenario import load_aircraft_scenario
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENARIO = ROOT / "scenarios" / "uav_aircraft_gust.toml"
+AIRCRAFT = ROOT / "scenarios" / "aircraft" / "thesis_uav.toml"
+
+
+def scenario_text(**edits: str) -> str:
+    text = SCENARIO.read_text()
+    text = text.replace('aircraft = "aircraft/thesis_uav.toml"', f'aircraft = "{AIRCRAFT}"')
+    for key, value in edits.items():
+        text, n = re.subn(rf"(?m)^{key} = .*$", f"{key} = {value}", text)
+        assert n == 1, key
+    return text
+
+
+def write(tmp_path: Path, name: str, text: str) -> Path:
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+@pytest.fixture(scope="module")
+def small(tmp_path_factory):
+    """The scenario with a small gust (0.05 m/s: patches and surfaces well inside their
+    limits, so the nonlinear MuJoCo flight and the linear model may be compared)."""
+    d = tmp_path_factory.mktemp("study")
+    sc = load_aircraft_scenario(
+        write(d, "small.toml", scenario_text(design_velocity_m_s="0.05", duration_s="2.5"))
+    )
+    return sc, aircraft_run.design(sc)
+
+
+def test_every_closed_loop_eigenvalue_in_the_left_half_plane(small) -> None:
+    sc, des = small
+    # LQR and LQR + piezo: all eigenvalues strictly stable (margin: the slowest closed-loop
+    # root, a first-order flight mode, is at Re = -0.186 1/s)
+    for k in ("lqr", "lqr_piezo"):
+        assert des.closed_loop_max_real[k] < -0.1, k
+        assert des.sampled_radius[k] < 1.0
+    # honest: with quasi-steady air the open loop flutters (twist modes, Re ≈ +2.16 1/s)
+    assert des.closed_loop_max_real["open_loop"] > 1.0
+    # piezo damping alone removes the flutter but cannot move the neutral flight roots
+    # (position, heading): its largest Re is numerically zero
+    assert abs(des.closed_loop_max_real["piezo_damping"]) < 1e-6
+    for loop in ("lqr", "lqr_piezo"):
+        assert all(e["real"] < 0 for e in des.eigen[loop])
+        labels = {e["label"] for e in des.eigen[loop]}
+        assert {"phugoid", "dutch roll"} <= labels or "short period" in " ".join(labels)
+
+
+def test_same_controller_on_the_linear_model_and_in_mujoco(small) -> None:
+    """NRMSE (RMS difference over the linear run's range) of R_z, pitch and both tip
+    deflections below 5 % (the issue's bound) for the combined law."""
+    sc, des = small
+    mj = aircraft_run.fly_variant(sc, des, "lqr_piezo")
+    lin = aircraft_run.fly_variant_linear(sc, des, "lqr_piezo")
+    assert mj.status == "completed"
+    np.testing.assert_allclose(mj.signals["t_s"], lin.signals["t_s"], atol=1e-9)
+    for key in ("R_z_m", "pitch_rad", "tip_w_right_m", "tip_w_left_m"):
+        e = nrmse(lin.signals[key], mj.signals[key])
+        assert e < 0.05, (key, e)
+    # the tail meets the gust after the wing: offsets of the rate points ≈ −0.4 and −10.1 m
+    assert des.x_wing_m == pytest.approx(-0.41, abs=0.05)
+    assert des.x_tail_m == pytest.approx(-10.12, abs=0.05)
+
+
+def test_root_hinge_loads_split_into_host_and_patch_parts(small) -> None:
+    """At the root hinge, host (spring + damper) + patch (actuator) = the moment MuJoCo's
+    interaction force transmits about the hinge axis (RNE, independent), to 1e-8."""
+    sc, des = small
+    ac, tr = des.ac, des.trim
+    m = ac.model
+    d = mujoco.MjData(m)
+    d.qpos[:], d.qvel[:], d.ctrl[:] = tr.qpos, tr.qvel, tr.ctrl
+    d.qvel[6:] += 0.01  # some damper force
+    d.ctrl[ac.patch_actuators[:3]] = 800.0  # some patch moment on the right wing
+    with installed(AircraftAero(ac)):
+        mujoco.mj_forward(m, d)
+        loads = fsim.root_loads(ac, d)
+    wm = ac.wings["right"]
+    adr = int(wm.flap_dof_adr[0])
+    jnt = int(m.dof_jntid[adr])
+    seg1 = int(ac.segment_bodies["right"][0])
+    c = d.subtree_com[int(m.body_rootid[seg1])]
+    tau = d.cfrc_int[seg1, :3] + np.cross(c - d.xanchor[jnt], d.cfrc_int[seg1, 3:])
+    about_axis = float(tau @ d.xaxis[jnt])
+    parts = d.qfrc_spring[adr] + d.qfrc_damper[adr] + d.qfrc_actuator[adr]
+    assert about_axis == pytest.approx(parts, rel=1e-8)
+    assert abs(loads["root_M_patch_right_nm"]) > 1.0
+    assert loads["root_M_patch_left_nm"] == 0.0
+    # clamp reaction at s = 0 vs the hinge at ds/2: M(0) = M(ds/2) + S ds/2 + the stub's
+    # own small load (its strip and weight over ds/2), within 2 %
+    ds = sc.aircraft.wing.span_m / sc.aircraft.model.segments
+    host_total = loads["root_M_host_right_nm"] + loads["root_M_patch_right_nm"]
+    expected = host_total + loads["root_S_right_n"] * ds / 2
+    assert loads["root_M_right_nm"] == pytest.approx(expected, rel=0.02)
+
+
+def test_antisymmetric_gust_rolls_and_yaws(tmp_path) -> None:
+    text = scenario_text(duration_s="2.0", variants='["lqr"]', symmetry='"antisymmetric"')
+    sc = load_aircraft_scenario(write(tmp_path, "anti.toml", text))
+    des = aircraft_run.design(sc)
+    rec = aircraft_run.fly_variant(sc, des, "lqr")
+    s = rec.signals
+    # a symmetric gust gives roll and yaw at round-off (1e-11 rad); antisymmetric: > 1e-4
+    assert np.max(np.abs(s["roll_rad"])) > 1e-4
+    assert np.max(np.abs(s["yaw_rad"])) > 1e-5
+    assert np.max(np.abs(s["aileron_rad"])) > 1e-4
+    # antisymmetric: the tips move in opposite directions
+    assert np.corrcoef(s["tip_w_right_m"], s["tip_w_left_m"])[0, 1] < -0.5
+
+
+def test_run_folder_npz_keys_and_the_recording_read_back(tmp_path) -> None:
+    from avc_mj.results import aircraft_rerun
+
+    text = scenario_text(duration_s="0.6")
+    sc = load_aircraft_scenario(write(tmp_path, "short.toml", text))
+    res = aircraft_run.run_aircraft_scenario(sc, tmp_path / "run", progress=False)
+    z = np.load(res.out_dir / "timeseries.npz")
+    keys = (
+        "t_s R_x_m R_y_m R_z_m roll_rad pitch_rad yaw_rad tip_w_right_m tip_w_left_m "
+        "tip_theta_right_rad tip_theta_left_rad root_M_right_nm root_M_left_nm thrust_n "
+        "elevator_rad aileron_rad V_v"
+    ).split()
+    for v in ("open_loop", "piezo_damping", "lqr", "lqr_piezo"):
+        for k in keys:
+            assert f"{v}/{k}" in z.files, (v, k)
+        assert z[f"{v}/V_v"].shape[1] == 24
+    for png in ("fig4_1_tip_bending", "fig4_2_tip_twist", "fig4_3_position", "fig4_4_euler_angles"):
+        assert (res.out_dir / f"{png}.png").stat().st_size > 1000
+    rrd = res.out_dir / "recording.rrd"
+    for v in ("lqr", "open_loop"):
+        t, r = aircraft_rerun.read_trajectory(rrd, v)
+        np.testing.assert_allclose(t, z[f"{v}/t_s"], atol=1e-9)
+        npz_r = np.column_stack([z[f"{v}/R_x_m"], z[f"{v}/R_y_m"], z[f"{v}/R_z_m"]])
+        np.testing.assert_array_equal(r, npz_r)
+    paths = aircraft_rerun.entity_paths(rrd)
+    for v in ("lqr", "lqr_piezo"):
+        assert f"/aircraft/{v}/right_wing" in paths and f"/aircraft/{v}/left_wing" in paths
+    from avc_mj.results.rerun_log import has_blueprint
+
+    assert has_blueprint(rrd)
+
+
+def test_bad_scenario_field_names_file_field_and_allowed(tmp_path) -> None:
+    p = write(tmp_path, "bad.toml", scenario_text(symmetry='"sideways"'))
+    with pytest.raises(ConfigError) as err:
+        load_aircraft_scenario(p)
+    assert err.value.field == "gust.symmetry" and "antisymmetric" in err.value.allowed
+    p = write(tmp_path, "bad2.toml", scenario_text(period_s="0.003"))
+    with pytest.raises(ConfigError) as err:
+        load_aircraft_scenario(p)
+    assert err.value.field == "control.period_s"
