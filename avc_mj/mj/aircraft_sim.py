@@ -322,7 +322,7 @@ class FlightOptions:
     sample_period_s: float = 0.01
     frame_period_s: float = 0.05
     max_hinge_angle_rad: float = 1.0
-    max_excursion_m: float = 1e3
+    max_tip_twist_rad: float = 0.5
 
 
 @dataclass
@@ -455,6 +455,14 @@ def fly(
                 )
                 break
             if step % every == 0:
+                twist = np.abs(tip_measures(ac, d)[2:] - tr_tips[2:]).max()
+                if twist > options.max_tip_twist_rad:
+                    status = "diverged"
+                    detail = (
+                        f"tip twist change {twist:.3g} rad > max_tip_twist_rad "
+                        f"{options.max_tip_twist_rad} at t = {d.time:.4g} s"
+                    )
+                    break
                 dq = np.abs(d.qpos[wing_q] - tr.qpos[wing_q])
                 if dq.size and dq.max() > options.max_hinge_angle_rad:
                     status = "diverged"

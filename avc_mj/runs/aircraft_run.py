@@ -187,6 +187,7 @@ def options(sc: AircraftScenario) -> fsim.FlightOptions:
         sample_period_s=sc.sample_period_s,
         frame_period_s=sc.frame_period_s,
         max_hinge_angle_rad=sc.max_hinge_angle_rad,
+        max_tip_twist_rad=sc.max_tip_twist_rad,
     )
 
 

@@ -8,7 +8,7 @@ Layout (every key checked by :class:`avc_mj.config.tomlcheck.Table`; defaults in
     [model]       segments [the aircraft file's]
     [aero]        theory ["quasi_steady"]  (the only aircraft theory today)
     [simulation]  duration_s, sample_period_s [0.01], frame_period_s [0.05],
-                  max_hinge_angle_rad [1.0]
+                  max_hinge_angle_rad [1.0], max_tip_twist_rad [0.5] (beyond: diverged)
     [limits]      thrust_min_n [0], thrust_max_n, elevator_max_rad, aileron_max_rad,
                   rudder_max_rad  (travel ± about zero; patch voltage: the wing file's
                   field limit × patch thickness)
@@ -67,6 +67,7 @@ class AircraftScenario:
     sample_period_s: float
     frame_period_s: float
     max_hinge_angle_rad: float
+    max_tip_twist_rad: float
     limits: Limits
     control_period_s: float
     lqr_inputs: tuple[str, ...]
@@ -144,6 +145,7 @@ def load_aircraft_scenario(path: str | Path) -> AircraftScenario:
     sample = st.get_positive("sample_period_s", 0.01)
     frame = st.get_positive("frame_period_s", 0.05)
     max_hinge = st.get_positive("max_hinge_angle_rad", 1.0)
+    max_twist = st.get_positive("max_tip_twist_rad", 0.5)
     st.finish()
     lt = top.get_table("limits", required=True)
     patches = cfg.wing.patches
@@ -205,6 +207,7 @@ def load_aircraft_scenario(path: str | Path) -> AircraftScenario:
         sample_period_s=sample,
         frame_period_s=frame,
         max_hinge_angle_rad=max_hinge,
+        max_tip_twist_rad=max_twist,
         limits=limits,
         control_period_s=period,
         lqr_inputs=tuple(raw_inputs),
