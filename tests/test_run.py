@@ -25,6 +25,12 @@ def _rerun_home(tmp_path, monkeypatch):
 
 @pytest.mark.parametrize("path", sorted(SCENARIOS.glob("*.toml")), ids=lambda p: p.stem)
 def test_shipped_scenarios_validate(path):
+    from avc_mj.runs.aircraft_scenario import is_aircraft_scenario, load_aircraft_scenario
+
+    if is_aircraft_scenario(path):  # issue 12: aircraft scenarios have their own reader
+        sc = load_aircraft_scenario(path)
+        assert sc.variants and sc.duration_s > 0
+        return
     sc = load_scenario(path)
     assert sc.variants and sc.duration_s > 0
     for v in sc.variants:
