@@ -12,11 +12,21 @@ import os
 import sys
 from collections.abc import Sequence
 
-from avc_mj.cli import aircraft, compare, identify, mjcf, modes, runs, slewing, stability
+from avc_mj.cli import (
+    aircraft,
+    aircraft_run,
+    compare,
+    identify,
+    mjcf,
+    modes,
+    runs,
+    slewing,
+    stability,
+)
 from avc_mj.core import provenance
 from avc_mj.core.errors import AvcMjError
 
-SUBCOMMANDS = (modes, runs, mjcf, compare, stability, identify, slewing, aircraft)
+SUBCOMMANDS = (modes, runs, mjcf, compare, stability, identify, slewing, aircraft, aircraft_run)
 
 
 def versions() -> str:

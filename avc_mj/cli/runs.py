@@ -13,6 +13,12 @@ from avc_mj.runs.run_folder import terminate_as_interrupt
 
 def cmd_run(args: argparse.Namespace) -> int:
     """Exit 0 when every variant completed, 1 when one diverged, 130 when interrupted."""
+    from avc_mj.runs.aircraft_scenario import is_aircraft_scenario
+
+    if is_aircraft_scenario(args.scenario):
+        from avc_mj.cli.aircraft_run import run_main
+
+        return run_main(args)
     from avc_mj.runs.scenario import load_scenario
     from avc_mj.runs.scenario_run import default_out_dir, format_table, run_scenario
 
