@@ -9,6 +9,15 @@ M from the kinetic energy ½∫(m ẇ² − 2 m e ẇ θ̇ + I_θ θ̇²) ds (e:
 K from ½∫(EI w″² + GJ θ′²) ds including the patch layers, D = blockdiag((2ζ/ω_b1) K_bb,
 (2ζ/ω_t1) K_tt) (thesis Eq. 3.11), Eu the per-volt generalized forces (Eq. 2.22, 3.16).
 Integrals by Gauss–Legendre quadrature on each piece between section and patch boundaries.
+
+Root loads (``root_M``, ``root_T``, ``root_S``) are by force summation: the clamp reaction is
+the virtual work of every load on the wing in a rigid motion of the whole wing about the
+root (plunge w = 1 for the shear, rotation w = s for the moment, twist θ = 1 for the
+torque), external loads minus the inertia of the elastic motion, plus the moment the patches
+induce in the root section itself (the elastic moment EI w″(0), what the MuJoCo hinge
+springs report, is the reaction plus that induced moment). Unlike EI φ″(0) q (mode
+displacement), this converges with the number of modes: a static load gives its exact root
+loads with any mode count. See :meth:`ModalModel.root_load_rows`.
 """
 
 from __future__ import annotations
@@ -21,6 +30,7 @@ import numpy as np
 import scipy.linalg
 
 from avc_mj.config.wing import WingConfig
+from avc_mj.core.errors import ArgumentError
 from avc_mj.controllers import signals as sig
 from avc_mj.physics.piezo import PatchActions
 from avc_mj.physics.sections import WingSections
@@ -28,6 +38,26 @@ from avc_mj.physics.shapes import bending_shape, torsion_shape
 
 #: The scalar outputs of every wing model, before the patch sensors s[k].
 WING_OUTPUTS = [sig.TIP_W, sig.TIP_THETA, sig.ROOT_MOMENT, sig.ROOT_TORQUE]
+
+#: Root shear output of the modal state space (after the patch sensors): N, positive up.
+ROOT_SHEAR = "root_S"
+
+
+@dataclass(frozen=True)
+class RootLoadRows:
+    """Force-summation rows of the root loads, in the order (shear N, moment N·m, torque N·m).
+
+    root = ``inertia`` @ q̈ + ``tip_force`` F_tip + ``tip_torque`` T_tip + ``voltage`` @ V
+    + ``lift`` @ f(s) + ``pitch`` @ m(s), where f(s) (N/m, up) and m(s) (N·m/m, nose up)
+    are distributed loads sampled at the model's quadrature stations (``ModalModel.quad``).
+    """
+
+    inertia: np.ndarray  # (3, n): minus the rigid-shape/elastic-shape mass coupling
+    tip_force: np.ndarray  # (3,)
+    tip_torque: np.ndarray  # (3,)
+    voltage: np.ndarray  # (3, np): the moment the patches induce in the root section
+    lift: np.ndarray  # (3, nquad): quadrature weights for a distributed lift
+    pitch: np.ndarray  # (3, nquad): quadrature weights for a distributed pitching moment
 
 
 @dataclass
@@ -135,6 +165,75 @@ class ModalModel:
             [np.zeros(nb), root["gj_nm2"][0] * self.torsion_shapes(np.array([0.0]), 1)[:, 0]]
         )
         self.Eu = self._piezo_forces()
+        self.root_rows = self.root_load_rows()
+
+    def root_load_rows(self) -> RootLoadRows:
+        """The force-summation rows of the root shear, moment and torque.
+
+        The reaction of the clamp equals the virtual work, in the rigid plunge w = 1, the
+        rigid rotation w = s and the rigid twist θ = 1, of the distributed and tip loads and
+        of the inertia forces −m(ẅ − e θ̈) and −(I θ̈ − m e ẅ) (kinetic energy as in M). The
+        patch couples do no net work in a rigid motion (equal and opposite); a patch that
+        covers the root section adds its induced moment there (m_b V, m_t V).
+        """
+        s, w = self.quad.s_m, self.quad.weight_m
+        p = self.section_arrays(s)
+        m, e, inertia = p["mass_kg_m"], p["cg_offset_m"], p["inertia_kg_m"]
+        phi, psi = self.bending_shapes(s), self.torsion_shapes(s)
+        nb = self.nb
+        rigid_w = np.vstack([np.ones_like(s), s, np.zeros_like(s)])  # shear, moment, torque
+        rigid_t = np.vstack([np.zeros_like(s), np.zeros_like(s), np.ones_like(s)])
+        mass = np.zeros((3, self.n))
+        mass[:, :nb] = (rigid_w * (w * m)) @ phi.T - (rigid_t * (w * m * e)) @ phi.T
+        mass[:, nb:] = (rigid_t * (w * inertia)) @ psi.T - (rigid_w * (w * m * e)) @ psi.T
+        volt = np.zeros((3, self.n_patches))
+        if self.actions is not None:
+            covers = (self.actions.bounds_m[:, 0] <= 0.0) & (self.actions.bounds_m[:, 1] > 0.0)
+            volt[1] = np.where(covers, self.actions.bending_nm_per_v, 0.0)
+            volt[2] = np.where(covers, self.actions.twist_nm_per_v, 0.0)
+        return RootLoadRows(
+            inertia=-mass,
+            tip_force=np.array([1.0, self.span_m, 0.0]),
+            tip_torque=np.array([0.0, 0.0, 1.0]),
+            voltage=volt,
+            lift=rigid_w * w,
+            pitch=rigid_t * w,
+        )
+
+    def static_root_loads(
+        self,
+        lift_n_per_m: np.ndarray | float = 0.0,
+        pitch_nm_per_m: np.ndarray | float = 0.0,
+        method: str = "summation",
+    ) -> np.ndarray:
+        """Root (shear N, moment N·m, torque N·m) under a static distributed load.
+
+        Parameters
+        ----------
+        lift_n_per_m, pitch_nm_per_m : float or array
+            Distributed lift and pitching moment, constant or sampled at ``self.quad.s_m``.
+        method : str
+            ``"summation"`` (force summation, converged) or ``"displacement"``
+            (EI φ″(0) q, GJ ψ′(0) q, −EI φ‴(0) q: the mode-displacement method).
+        """
+        s, w = self.quad.s_m, self.quad.weight_m
+        f = np.broadcast_to(np.asarray(lift_n_per_m, dtype=float), s.shape)
+        mt = np.broadcast_to(np.asarray(pitch_nm_per_m, dtype=float), s.shape)
+        gen = np.concatenate(
+            [self.bending_shapes(s) @ (w * f), self.torsion_shapes(s) @ (w * mt)]
+        )
+        q = np.linalg.solve(self.K, gen)
+        if method == "summation":
+            r = self.root_rows
+            return r.lift @ f + r.pitch @ mt  # q̈ = 0
+        if method == "displacement":
+            root = self.section_arrays(np.array([0.0]))
+            shear = np.concatenate(
+                [-root["ei_nm2"][0] * self.bending_shapes(np.array([0.0]), 3)[:, 0],
+                 np.zeros(self.nt)]
+            )
+            return np.array([shear @ q, self.c_root_moment @ q, self.c_root_torque @ q])
+        raise ArgumentError("method", method, "'summation' or 'displacement'")
 
     def _piezo_forces(self) -> np.ndarray:
         if self.actions is None:
@@ -189,13 +288,22 @@ class ModalModel:
         k_extra: np.ndarray | None = None,
         d_extra: np.ndarray | None = None,
         name: str | None = None,
+        *,
+        root_extra: tuple[np.ndarray, np.ndarray] | None = None,
+        root_shear: bool = False,
     ) -> control.StateSpace:
         """Linear model with named signals (see ARCHITECTURE: exchange type).
 
         States ``q[i]`` then ``qdot[i]``; inputs ``V[k]``, ``F_tip``, ``T_tip``; outputs
-        ``tip_w``, ``tip_theta``, ``root_M``, ``root_T``, ``s[k]``. ``k_extra``/``d_extra``
-        are added to K and D (e.g. aerodynamic stiffness and damping, sign as in
-        M q̈ + (D + d_extra) q̇ + (K + k_extra) q = ...).
+        ``tip_w``, ``tip_theta``, ``root_M``, ``root_T``, ``s[k]`` (and ``root_S`` with
+        ``root_shear``). ``k_extra``/``d_extra`` are added to K and D (e.g. aerodynamic
+        stiffness and damping, sign as in M q̈ + (D + d_extra) q̇ + (K + k_extra) q = ...).
+
+        The root loads are by force summation (module docstring) when the model has no
+        extra forces, or when ``root_extra = (R_k, R_d)`` gives the root loads (3, n) rows
+        (shear, moment, torque) of those forces, root += −R_k q − R_d q̇. Extra forces
+        whose root loads are not given fall back to mode displacement (EI φ″(0) q), which
+        is what the extra forces' generalized matrices alone allow.
         """
         K = self.K + (0 if k_extra is None else k_extra)
         D = self.D + (0 if d_extra is None else d_extra)
@@ -206,6 +314,20 @@ class ModalModel:
         Cq = self.output_matrix()
         C = np.hstack([Cq, np.zeros_like(Cq)])
         Dm = np.zeros((C.shape[0], B.shape[1]))
+        outputs = WING_OUTPUTS + sig.family(sig.SENSOR, self.n_patches)
+        summation = (k_extra is None and d_extra is None) or root_extra is not None
+        shear_x = shear_u = None
+        if summation:
+            rows_x, rows_u = self.root_rows_on_state(A, B, root_extra)
+            C[2], C[3], Dm[2], Dm[3] = rows_x[1], rows_x[2], rows_u[1], rows_u[2]
+            shear_x, shear_u = rows_x[0], rows_u[0]
+        if root_shear:
+            if shear_x is None:
+                raise ArgumentError(
+                    "root_shear", root_shear, "False unless root_extra gives the extra forces' rows"
+                )
+            C, Dm = np.vstack([C, shear_x]), np.vstack([Dm, shear_u])
+            outputs = outputs + [ROOT_SHEAR]
         return control.ss(
             A,
             B,
@@ -213,9 +335,33 @@ class ModalModel:
             Dm,
             states=sig.family(sig.MODAL_POSITION, n) + sig.family(sig.MODAL_RATE, n),
             inputs=sig.family(sig.VOLTAGE, self.n_patches) + [sig.TIP_FORCE, sig.TIP_TORQUE],
-            outputs=WING_OUTPUTS + sig.family(sig.SENSOR, self.n_patches),
+            outputs=outputs,
             name=name or f"{self.wing.name}_modal",
         )
+
+    def root_rows_on_state(
+        self,
+        A: np.ndarray,
+        B: np.ndarray,
+        root_extra: tuple[np.ndarray, np.ndarray] | None = None,
+        input_root_rows: np.ndarray | None = None,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Root loads (shear, moment, torque) as (3, 2n) rows on x = [q, q̇] and (3, nu) on u.
+
+        ``A``, ``B`` are a state space on [q, q̇] whose lower half is q̈; the first
+        ``np + 2`` inputs are ``V[k]``, ``F_tip``, ``T_tip``; ``input_root_rows`` (3, k)
+        gives the root loads of any further inputs' external loads (e.g. a gust's lift).
+        """
+        n = self.n
+        r = self.root_rows
+        rows_x = r.inertia @ A[n:]
+        rows_u = r.inertia @ B[n:]
+        rows_u[:, : self.n_patches + 2] += np.column_stack([r.voltage, r.tip_force, r.tip_torque])
+        if input_root_rows is not None:
+            rows_u[:, self.n_patches + 2 :] += input_root_rows
+        if root_extra is not None:
+            rows_x = rows_x - np.hstack(root_extra)
+        return rows_x, rows_u
 
     def static_tip(self, force_n: float = 0.0, torque_nm: float = 0.0) -> tuple[float, float]:
         """Static tip flap displacement (m) and twist (rad) under a tip force and torque."""
