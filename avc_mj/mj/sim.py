@@ -23,6 +23,7 @@ import numpy as np
 from avc_mj.config.aero import AeroParams
 from avc_mj.controllers import signals as sig
 from avc_mj.core.errors import SimulationDiverged
+from avc_mj.core.threads import blas_threads
 from avc_mj.core.record import Geometry, Record, record_signals
 from avc_mj.core.watch import LeftRange, ResponseWatch, WatchLimits
 from avc_mj.mj.aero_callback import AeroCallback, installed
@@ -247,7 +248,7 @@ def simulate(
 
     ctx = installed(cb) if cb is not None else contextlib.nullcontext()
     try:
-        with ctx:
+        with ctx, blas_threads():
             mujoco.mj_forward(m, d)
             for step in range(n_steps + 1):
                 t = d.time

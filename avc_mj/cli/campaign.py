@@ -1,0 +1,62 @@
+"""``avc-mj campaign``: a gust campaign with its loads envelope (docs/campaigns.md)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from datetime import UTC, datetime
+from pathlib import Path
+
+from avc_mj.core.errors import ArgumentError
+
+
+def cmd_campaign(args: argparse.Namespace) -> int:
+    """Exit 0 when every case is done and completed, 1 when a case diverged or failed."""
+    from avc_mj.runs.campaign import load_campaign, run_campaign
+
+    if args.limit is not None and args.limit < 0:
+        raise ArgumentError("--limit", args.limit, "an integer >= 0")
+    campaign = load_campaign(args.campaign)
+    stamp = datetime.now(UTC).strftime("%Y%m%dT%H%M%SZ")
+    out = Path(args.out) if args.out else Path("runs") / f"campaign-{campaign.name}-{stamp}"
+    if not args.json:
+        print(f"campaign {campaign.name}: {len(campaign.points())} case(s) -> {out}")
+    summary = run_campaign(
+        campaign,
+        out,
+        engine=args.engine,
+        workers=args.workers,
+        scheduler=args.scheduler,
+        limit=args.limit,
+        linear_only=args.linear_only,
+        progress_stream=None if args.quiet else sys.stderr,
+        plots=not args.no_plots,
+    )
+    if args.json:
+        keys = ("cases", "done", "failed", "wall_s", "cases_per_s")
+        print(json.dumps({k: summary[k] for k in keys} | {"details": summary}))
+    else:
+        for k, v in summary.items():
+            print(f"  {k}: {v}")
+        print((out / "envelope.txt").read_text(encoding="utf-8"))
+    return 0 if summary["failed"] == 0 else 1
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("campaign", help="run a gust campaign and its loads envelope")
+    p.add_argument("campaign", help="campaign TOML file")
+    p.add_argument("--engine", choices=("local", "dask"), default="local")
+    p.add_argument("--scheduler", default=None, help="dask scheduler address (engine dask)")
+    p.add_argument("--workers", type=int, default=None, help="worker processes (default: cores)")
+    p.add_argument("--limit", type=int, default=None, help="run at most N pending cases now")
+    p.add_argument("--out", default=None, help="campaign folder (default runs/campaign-...)")
+    p.add_argument("--json", action="store_true", help="print a JSON summary at the end")
+    p.add_argument(
+        "--linear-only",
+        action="store_true",
+        help="screen every case linearly; run only the critical cases in MuJoCo",
+    )
+    p.add_argument("--no-plots", action="store_true", help="no PNG plots")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_campaign)

@@ -1,0 +1,242 @@
+"""The fast linear path of a campaign: many gust cases of the modal model stepped together.
+
+Each flight condition (speed, density, patch angle, controller) gives one aeroelastic modal
+state space (:func:`aeroelastic_root_state_space`: the quasi-steady strip theory of
+:mod:`avc_mj.modal.aero`, root loads by force summation including the aerodynamic loads'
+own root moments); its exact zero-order-hold discretisation at ``dt_s`` steps every case
+of that condition at once, and all conditions at once through a batched matrix product
+(:func:`batch_envelope`). A static state-feedback controller (LQR on the modal-filter or
+full state, piezo damping on q̇, their sum: ``V = −F x_design``) is closed at its own
+period with the voltage clip, as the MuJoCo loop does; x_design is the mass-weighted
+projection of the model's coordinates on the design modes (the continuous analogue of
+:class:`avc_mj.bridge.modal_filter.ModalMeasurement`).
+
+The result is the envelope of each case: peak and minimum of the root moment, torque and
+shear, tip deflection and twist, and patch voltages, and the correlated loads (torque at
+the moment's extremes and the converse), the perturbation about the undeformed state.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import control
+import numpy as np
+
+from avc_mj.config.aero import AeroParams
+from avc_mj.controllers import signals as sig
+from avc_mj.modal.aero import aeroelastic_state_space
+from avc_mj.modal.model import ROOT_SHEAR, ModalModel
+from avc_mj.physics.aero import strip_loads_linear
+from avc_mj.physics.gusts import SpanwiseDistribution
+
+#: Output order of the linear envelope (record signal names of the MuJoCo side, plus shear).
+LINEAR_OUTPUTS = ("tip_w_m", "tip_theta_rad", "root_bending_nm", "root_torque_nm", "root_shear_n")
+
+
+def aero_root_rows(
+    model: ModalModel, params: AeroParams, spanwise: SpanwiseDistribution | None = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Root loads (shear, moment, torque) of the strip-theory loads: (R_q, R_qdot, r_gust)
+    with root_aero = R_q q + R_qdot q̇ + r_gust w_g, the rigid-shape virtual work of the
+    lift and moment derivatives of :func:`avc_mj.physics.aero.strip_loads_linear`."""
+    s, w = model.quad.s_m, model.quad.weight_m
+    props = model.section_arrays(s)
+    der = strip_loads_linear(params, props["chord_m"], props["elastic_axis_chord"])
+    phi, psi = model.bending_shapes(s), model.torsion_shapes(s)
+    lift, pitch = model.root_rows.lift, model.root_rows.pitch
+    nb = model.nb
+    rq = np.zeros((3, model.n))
+    rd = np.zeros((3, model.n))
+    rq[:, nb:] = (lift * der.dlift_dtwist) @ psi.T + (pitch * der.dmoment_dtwist) @ psi.T
+    rd[:, :nb] = (lift * der.dlift_dplunge_rate) @ phi.T + (
+        pitch * der.dmoment_dplunge_rate
+    ) @ phi.T
+    rd[:, nb:] = (lift * der.dlift_dtwist_rate) @ psi.T + (pitch * der.dmoment_dtwist_rate) @ psi.T
+    f = (spanwise or SpanwiseDistribution("uniform")).factor(s / model.span_m)
+    rg = lift @ (der.dlift_dgust * f) + pitch @ (der.dmoment_dgust * f)
+    return rq, rd, rg
+
+
+def aeroelastic_root_state_space(
+    model: ModalModel, params: AeroParams, spanwise: SpanwiseDistribution | None = None
+) -> control.StateSpace:
+    """:func:`avc_mj.modal.aero.aeroelastic_state_space` with the root moment and torque by
+    force summation (aerodynamic loads included) and a ``root_S`` (shear, N) output."""
+    base = aeroelastic_state_space(model, params, spanwise)
+    rq, rd, rg = aero_root_rows(model, params, spanwise)
+    A, B = np.asarray(base.A), np.asarray(base.B)
+    rows_x, rows_u = model.root_rows_on_state(A, B, (-rq, -rd), input_root_rows=rg[:, None])
+    C, D = np.asarray(base.C).copy(), np.asarray(base.D).copy()
+    outs = list(base.output_labels)
+    i_m, i_t = outs.index(sig.ROOT_MOMENT), outs.index(sig.ROOT_TORQUE)
+    C[i_m], C[i_t], D[i_m], D[i_t] = rows_x[1], rows_x[2], rows_u[1], rows_u[2]
+    return control.ss(
+        A,
+        B,
+        np.vstack([C, rows_x[0]]),
+        np.vstack([D, rows_u[0]]),
+        states=base.state_labels,
+        inputs=base.input_labels,
+        outputs=outs + [ROOT_SHEAR],
+        name=base.name,
+    )
+
+
+def design_projection(model: ModalModel, design_bending: int, design_torsion: int) -> np.ndarray:
+    """(n_d, n) mass-weighted projection of the model's coordinates on its first
+    ``design_bending`` bending and ``design_torsion`` torsion shapes (the design model's)."""
+    keep = list(range(design_bending)) + [model.nb + j for j in range(design_torsion)]
+    M = model.M
+    return np.linalg.solve(M[np.ix_(keep, keep)], M[keep])
+
+
+@dataclass
+class LinearCondition:
+    """One flight condition's discrete system, ready for batch stepping.
+
+    x⁺ = Ad x + Bv V + Bg w_g,  y = C x + Dv V + Dg w_g (y in :data:`LINEAR_OUTPUTS` order);
+    V = clip(−F x, ±v_max) every ``control_every`` steps (F None: open loop).
+    """
+
+    Ad: np.ndarray
+    Bv: np.ndarray
+    Bg: np.ndarray
+    C: np.ndarray
+    Dv: np.ndarray
+    Dg: np.ndarray
+    F: np.ndarray | None
+    v_max_v: np.ndarray
+    control_every: int
+
+
+def linear_condition(
+    ss: control.StateSpace,
+    dt_s: float,
+    *,
+    feedback: np.ndarray | None = None,
+    v_max_v: np.ndarray | None = None,
+    control_period_s: float | None = None,
+) -> LinearCondition:
+    """Discretise (exact ZOH) a state space from :func:`aeroelastic_root_state_space`.
+
+    ``feedback``: (np, nx) gain F of V = −F x on this state space's states.
+    """
+    inputs, outputs = list(ss.input_labels), list(ss.output_labels)
+    v_cols = sig.positions(inputs, sig.VOLTAGE)
+    i_g = inputs.index(sig.GUST)
+    rows = [
+        outputs.index(n)
+        for n in (sig.TIP_W, sig.TIP_THETA, sig.ROOT_MOMENT, sig.ROOT_TORQUE, ROOT_SHEAR)
+    ]
+    sysd = control.c2d(ss, dt_s, method="zoh")
+    Ad, Bd = np.asarray(sysd.A), np.asarray(sysd.B)
+    C, D = np.asarray(ss.C)[rows], np.asarray(ss.D)[rows]
+    every = 1
+    if feedback is not None:
+        ratio = (control_period_s or dt_s) / dt_s
+        every = int(round(ratio))
+        if every < 1 or abs(ratio - every) > 1e-9 * ratio:
+            raise ValueError(f"control period {control_period_s} s is not a multiple of {dt_s} s")
+    nv = len(v_cols)
+    return LinearCondition(
+        Ad,
+        Bd[:, v_cols],
+        Bd[:, i_g],
+        C,
+        D[:, v_cols],
+        D[:, i_g],
+        None if feedback is None else np.asarray(feedback, dtype=float),
+        np.full(nv, np.inf) if v_max_v is None else np.asarray(v_max_v, dtype=float),
+        every,
+    )
+
+
+def batch_envelope(
+    conditions: list[LinearCondition], gusts: list[np.ndarray]
+) -> list[dict[str, np.ndarray]]:
+    """Step every case of every condition together; return each condition's envelope.
+
+    Parameters
+    ----------
+    conditions : list of LinearCondition
+        All with the same state, voltage and output sizes and the same ``dt``.
+    gusts : list of arrays
+        Per condition, (n_steps + 1, n_cases) gust velocity (m/s) at each step's start.
+
+    Returns
+    -------
+    list of dict
+        Per condition: ``<output>_max``/``_min`` (n_cases,) for :data:`LINEAR_OUTPUTS` and
+        ``voltage_v``, and the correlated loads ``root_torque_at_moment_max_nm`` etc.
+    """
+    g_count = len(conditions)
+    n_steps = gusts[0].shape[0]
+    width = max(g.shape[1] for g in gusts)
+    Gs = np.zeros((g_count, n_steps, width))
+    for k, g in enumerate(gusts):
+        if g.shape[0] != n_steps:
+            raise ValueError("every condition needs the same number of steps")
+        Gs[k, :, : g.shape[1]] = g
+    A = np.stack([c.Ad for c in conditions])
+    Bv = np.stack([c.Bv for c in conditions])
+    Bg = np.stack([c.Bg for c in conditions])[:, :, None]
+    C = np.stack([c.C for c in conditions])
+    Dv = np.stack([c.Dv for c in conditions])
+    Dg = np.stack([c.Dg for c in conditions])[:, :, None]
+    nx, nv, ny = A.shape[1], Bv.shape[2], C.shape[1]
+    has_fb = [c.F is not None for c in conditions]
+    F = np.stack([c.F if c.F is not None else np.zeros((nv, nx)) for c in conditions])
+    vmax = np.stack([c.v_max_v for c in conditions])[:, :, None]
+    every = {c.control_every for c in conditions if c.F is not None} or {1}
+    if len(every) > 1:
+        raise ValueError("every controlled condition needs the same control period")
+    ctrl_every = every.pop()
+    any_fb = any(has_fb)
+    X = np.zeros((g_count, nx, width))
+    V = np.zeros((g_count, nv, width))
+    y_max = np.full((g_count, ny, width), -np.inf)
+    y_min = np.full((g_count, ny, width), np.inf)
+    v_max = np.full((g_count, width), -np.inf) if nv else None
+    v_min = np.full((g_count, width), np.inf) if nv else None
+    im, it = 2, 3
+    t_at_mmax = np.zeros((g_count, width))
+    t_at_mmin = np.zeros((g_count, width))
+    m_at_tmax = np.zeros((g_count, width))
+    m_at_tmin = np.zeros((g_count, width))
+    for k in range(n_steps):
+        g = Gs[:, k, None, :]
+        if any_fb and k % ctrl_every == 0:
+            V = np.clip(-(F @ X), -vmax, vmax)
+        Y = C @ X + Dg * g
+        if nv:
+            Y += Dv @ V
+            v_max = np.maximum(v_max, V.max(axis=1))
+            v_min = np.minimum(v_min, V.min(axis=1))
+        up, dn = Y[:, im] > y_max[:, im], Y[:, im] < y_min[:, im]
+        t_at_mmax = np.where(up, Y[:, it], t_at_mmax)
+        t_at_mmin = np.where(dn, Y[:, it], t_at_mmin)
+        up, dn = Y[:, it] > y_max[:, it], Y[:, it] < y_min[:, it]
+        m_at_tmax = np.where(up, Y[:, im], m_at_tmax)
+        m_at_tmin = np.where(dn, Y[:, im], m_at_tmin)
+        np.maximum(y_max, Y, out=y_max)
+        np.minimum(y_min, Y, out=y_min)
+        X = A @ X + Bg * g
+        if nv:
+            X += Bv @ V
+    out = []
+    for k, gust in enumerate(gusts):
+        n = gust.shape[1]
+        env = {}
+        for j, name in enumerate(LINEAR_OUTPUTS):
+            env[f"{name}_max"] = y_max[k, j, :n].copy()
+            env[f"{name}_min"] = y_min[k, j, :n].copy()
+        if nv:
+            env["voltage_v_max"] = v_max[k, :n].copy()
+            env["voltage_v_min"] = v_min[k, :n].copy()
+        env["root_torque_at_moment_max_nm"] = t_at_mmax[k, :n].copy()
+        env["root_torque_at_moment_min_nm"] = t_at_mmin[k, :n].copy()
+        env["root_bending_at_torque_max_nm"] = m_at_tmax[k, :n].copy()
+        env["root_bending_at_torque_min_nm"] = m_at_tmin[k, :n].copy()
+        out.append(env)
+    return out

@@ -1,0 +1,654 @@
+"""Gust campaigns: a base scenario, axes to sweep, one pure case per point (docs/campaigns.md).
+
+A campaign file names a base scenario and the axes to sweep, as a grid or as a seeded Monte
+Carlo sample: the gust gradient H over the CS-25.341(a) range 30–350 ft with
+U_ds = U_ref F_g (H / 350 ft)^(1/6) from the regulation, the speed, the altitude (ISA
+density), the patch angle, the variant (controller) and its gains, the turbulence seed.
+Every point becomes a :class:`~avc_mj.runs.case.Case` run by
+:func:`~avc_mj.runs.case.run_case` in any process (:mod:`avc_mj.runs.engines`); results go
+to a SQLite database (:mod:`avc_mj.runs.campaign_db`) one row per case, keyed by a hash of
+its inputs, so an interrupted campaign resumes where it stopped.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import itertools
+import json
+import math
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from avc_mj import __version__
+from avc_mj.config.tomlcheck import Table, load_toml
+from avc_mj.config.wing import merge_tables
+from avc_mj.core.errors import ConfigError
+from avc_mj.core.threads import blas_threads
+from avc_mj.physics.gusts import FOOT_M, REGULATION_GRADIENT_RANGE_FT
+from avc_mj.runs.case import Case, run_case
+from avc_mj.runs.scenario import Scenario, load_scenario
+
+#: Axes a campaign may sweep, with their admissible range (inclusive) and kind.
+AXES: dict[str, tuple[str, float | None, float | None]] = {
+    "gradient_ft": ("float", REGULATION_GRADIENT_RANGE_FT[0], REGULATION_GRADIENT_RANGE_FT[1]),
+    "speed_m_s": ("float", 0.0, None),
+    "altitude_m": ("float", 0.0, 32000.0),
+    "patch_angle_deg": ("float", -90.0, 90.0),
+    "variant": ("str", None, None),
+    "psi": ("float", 0.0, None),
+    "lqr_voltage_v": ("float", 0.0, None),
+    "lqr_tip_w_m": ("float", 0.0, None),
+    "turbulence_seed": ("int", 0, None),
+}
+
+#: The recorded quantities of the loads envelope (record signal names) and their units.
+ENVELOPE_SIGNALS = {
+    "root_bending_nm": "N m",
+    "root_torque_nm": "N m",
+    "tip_w_m": "m",
+    "tip_theta_rad": "rad",
+    "voltage_v": "V",
+}
+
+#: ISA sea-level density and the geometric-to-geopotential earth radius.
+RHO_SEA_LEVEL_KG_M3 = 1.225
+_EARTH_RADIUS_M = 6356766.0
+
+
+def isa_density_kg_m3(altitude_m: float) -> float:
+    """ISA air density at a geometric altitude (0–32 km: troposphere, tropopause, the first
+    stratospheric layer with +1 K/km), from the standard's layer formulas."""
+    g, r_air = 9.80665, 287.05287
+    h = _EARTH_RADIUS_M * altitude_m / (_EARTH_RADIUS_M + altitude_m)  # geopotential
+    if h <= 11000.0:
+        temp = 288.15 - 0.0065 * h
+        p = 101325.0 * (temp / 288.15) ** (g / (r_air * 0.0065))
+    elif h <= 20000.0:
+        temp = 216.65
+        p = 22632.06 * math.exp(-g / (r_air * temp) * (h - 11000.0))
+    else:
+        temp = 216.65 + 0.001 * (h - 20000.0)
+        p = 5474.889 * (temp / 216.65) ** (-g / (r_air * 0.001))
+    return p / (r_air * temp)
+
+
+def cs25_reference_velocity_m_s(altitude_m: float) -> float:
+    """U_ref of CS-25.341(a)(5)(i), EAS: 17.07 m/s at sea level, linearly to 13.41 m/s at
+    4572 m, then linearly to 6.36 m/s at 18288 m (the regulation stops there)."""
+    if altitude_m <= 4572.0:
+        return 17.07 + (13.41 - 17.07) * altitude_m / 4572.0
+    if altitude_m <= 18288.0:
+        return 13.41 + (6.36 - 13.41) * (altitude_m - 4572.0) / (18288.0 - 4572.0)
+    raise ValueError(f"altitude {altitude_m} m above the regulation's 18288 m")
+
+
+@dataclass(frozen=True)
+class Axis:
+    """One swept input: explicit ``values``, or a range ``[lo, hi]`` (grid: ``count``
+    points evenly spaced; Monte Carlo: uniform)."""
+
+    name: str
+    values: tuple[Any, ...] | None = None
+    lo: float | None = None
+    hi: float | None = None
+    count: int | None = None
+
+    def grid(self) -> list[Any]:
+        if self.values is not None:
+            return list(self.values)
+        return [float(x) for x in np.linspace(self.lo, self.hi, self.count)]
+
+    def sample(self, rng: np.random.Generator, n: int) -> list[Any]:
+        if self.values is not None:
+            picks = rng.integers(0, len(self.values), n)
+            return [self.values[int(k)] for k in picks]
+        return [float(x) for x in rng.uniform(self.lo, self.hi, n)]
+
+
+@dataclass(frozen=True)
+class LinearSettings:
+    """The fast linear screen: modal model size and the MuJoCo re-run of critical cases."""
+
+    bending_modes: int = 4
+    torsion_modes: int = 4
+    rerun_critical: bool = True
+    tolerance: float = 0.02
+
+
+@dataclass(frozen=True)
+class Campaign:
+    """A validated campaign file."""
+
+    name: str
+    description: str
+    source: Path
+    scenario: Scenario
+    variant: str
+    sampling: str  # "grid" | "monte_carlo"
+    cases: int | None
+    seed: int
+    axes: tuple[Axis, ...]
+    reference_velocity: float | str  # m/s EAS or "cs25"
+    flight_profile_alleviation: float
+    linear: LinearSettings
+    text: str
+
+    def points(self) -> list[dict[str, Any]]:
+        """Every case's inputs (axis name → value), in a reproducible order."""
+        if self.sampling == "grid":
+            names = [a.name for a in self.axes]
+            return [
+                dict(zip(names, combo, strict=True))
+                for combo in itertools.product(*(a.grid() for a in self.axes))
+            ]
+        rng = np.random.default_rng(self.seed)
+        cols = {a.name: a.sample(rng, int(self.cases or 0)) for a in self.axes}
+        return [{k: cols[k][i] for k in cols} for i in range(int(self.cases or 0))]
+
+    def case_for(self, point: dict[str, Any]) -> Case:
+        """The pure case of one point: the base scenario with the point's inputs applied."""
+        return build_case(self, point)
+
+    def case_hash(self, point: dict[str, Any]) -> str:
+        """SHA-256 of the inputs, the base scenario and wing texts and the package version."""
+        blob = json.dumps(
+            {
+                "point": point,
+                "variant": self.variant,
+                "reference_velocity": self.reference_velocity,
+                "f_g": self.flight_profile_alleviation,
+                "duration_s": self.scenario.duration_s,
+                "segments": self.scenario.segments,
+                "scenario": self.scenario.scenario_text,
+                "wing": self.scenario.wing_text,
+                "version": __version__,
+            },
+            sort_keys=True,
+        )
+        return hashlib.sha256(blob.encode()).hexdigest()[:20]
+
+
+def load_campaign(path: str | Path) -> Campaign:
+    """Read and validate a campaign file (format: docs/campaigns.md)."""
+    path = Path(path)
+    data = load_toml(path)
+    text = path.read_text(encoding="utf-8")
+    top = Table(data, str(path))
+    name = top.get_str("name")
+    description = top.get_str("description", "")
+    base = path.parent / top.get_str("scenario")
+    if not base.is_file():
+        raise top.error("scenario", str(base), "an existing scenario file (relative to this file)")
+    scenario = load_scenario(base)
+    if top.has("duration_s"):
+        scenario = dataclasses.replace(
+            scenario, duration_s=top.get_float("duration_s", min=0.0, min_exclusive=True)
+        )
+    if top.has("segments"):  # MuJoCo chain size for every case (e.g. small CI campaigns)
+        scenario = dataclasses.replace(scenario, segments=top.get_int("segments", min=2, max=512))
+    names = [v.name for v in scenario.variants]
+    variant = top.get_str("variant", names[0], choices=names)
+    sampling = top.get_str("sampling", "grid", choices=("grid", "monte_carlo"))
+    cases = top.get_int("cases", None, min=1, max=10_000_000) if top.has("cases") else None
+    if sampling == "monte_carlo" and cases is None:
+        raise top.error("cases", None, "the number of Monte Carlo cases (sampling = 'monte_carlo')")
+    if sampling == "grid" and cases is not None:
+        raise top.error("cases", cases, "no 'cases' with sampling = 'grid' (the grid sets it)")
+    seed = top.get_int("seed", 0, min=0)
+    gt = top.get_table("gust") or Table({}, str(path), "gust")
+    ref: float | str
+    if gt.has("reference_velocity_m_s") and gt.data["reference_velocity_m_s"] == "cs25":
+        ref = "cs25"
+        gt._known.add("reference_velocity_m_s")
+    else:
+        ref = gt.get_float("reference_velocity_m_s", "cs25", min=0.0, min_exclusive=True)
+    f_g = gt.get_float("flight_profile_alleviation", 1.0, min=0.0, min_exclusive=True, max=1.0)
+    gt.finish()
+    at = top.get_table("axes", required=True)
+    axes = tuple(_read_axis(at, key, sampling, names) for key in list(at.data))
+    if not axes:
+        raise top.error("axes", {}, f"at least one axis of {sorted(AXES)}")
+    _check_axes(axes, scenario, at, ref)
+    lt = top.get_table("linear") or Table({}, str(path), "linear")
+    linear = LinearSettings(
+        bending_modes=lt.get_int("bending_modes", 4, min=1, max=30),
+        torsion_modes=lt.get_int("torsion_modes", 4, min=1, max=30),
+        rerun_critical=lt.get_bool("rerun_critical", True),
+        tolerance=lt.get_float("tolerance", 0.02, min=0.0, min_exclusive=True, max=1.0),
+    )
+    lt.finish()
+    top.finish()
+    return Campaign(
+        name, description, path, scenario, variant, sampling, cases, seed, axes, ref, f_g,
+        linear, text,
+    )  # fmt: skip
+
+
+def _read_axis(at: Table, key: str, sampling: str, variants: list[str]) -> Axis:
+    if key not in AXES:
+        raise at.error(key, at.data[key], f"an axis of {sorted(AXES)}")
+    kind, lo_ok, hi_ok = AXES[key]
+    raw = at.data[key]
+    at._known.add(key)
+    if isinstance(raw, list):
+        raw = {"values": raw}
+    if not isinstance(raw, dict):
+        raise at.error(key, raw, "a list of values or a table {values} or {min, max[, count]}")
+    t = Table(raw, at.file, at.field(key))
+    if t.has("values"):
+        vals = t.data["values"]
+        t._known.add("values")
+        if not isinstance(vals, list) or not vals:
+            raise t.error("values", vals, "a non-empty list")
+        out = []
+        for v in vals:
+            if kind == "str":
+                if v not in variants:
+                    raise t.error("values", v, f"one of the base scenario's variants {variants}")
+            elif isinstance(v, bool) or not isinstance(v, int | float):
+                raise t.error("values", v, f"a number ({kind})")
+            elif kind == "int" and not isinstance(v, int):
+                raise t.error("values", v, "an integer")
+            if kind != "str":
+                _in_range(t, "values", v, lo_ok, hi_ok)
+            out.append(float(v) if kind == "float" else v)
+        t.finish()
+        return Axis(key, values=tuple(out))
+    if kind != "float":
+        raise at.error(key, raw, "a list of values ({values = [...]}) for this axis")
+    lo = t.get_float("min")
+    hi = t.get_float("max", min=lo)
+    _in_range(t, "min", lo, lo_ok, hi_ok)
+    _in_range(t, "max", hi, lo_ok, hi_ok)
+    count = None
+    if sampling == "grid":
+        count = t.get_int("count", min=1, max=100_000)
+    t.finish()
+    return Axis(key, lo=lo, hi=hi, count=count)
+
+
+def _in_range(t: Table, key: str, v: float, lo: float | None, hi: float | None) -> None:
+    if (lo is not None and v < lo * (1 - 1e-12)) or (hi is not None and v > hi * (1 + 1e-12)):
+        raise t.error(key, v, f"within [{lo}, {hi}]")
+
+
+def _check_axes(axes: tuple[Axis, ...], scenario: Scenario, at: Table, ref: float | str) -> None:
+    names = [a.name for a in axes]
+    gust_type = (scenario.gust or {}).get("type")
+    if "gradient_ft" in names and gust_type != "one_minus_cosine":
+        raise at.error("gradient_ft", None, "a base scenario with a one_minus_cosine gust")
+    if "turbulence_seed" in names and gust_type != "dryden_vertical":
+        raise at.error("turbulence_seed", None, "a base scenario with a dryden_vertical gust")
+    if ref == "cs25":
+        alts = next((a for a in axes if a.name == "altitude_m"), None)
+        top = max(alts.grid() if alts.values or alts.count else [alts.hi]) if alts else None
+        if top is None or top > 18288.0:
+            raise at.error(
+                "altitude_m",
+                top,
+                "altitudes up to 18288 m with gust.reference_velocity_m_s = 'cs25' (the "
+                "regulation's U_ref table), or give reference_velocity_m_s in m/s EAS",
+            )
+
+
+def build_case(campaign: Campaign, point: dict[str, Any]) -> Case:
+    """Apply a point's inputs to the base scenario (see :class:`Campaign`)."""
+    sc = campaign.scenario
+    over: dict[str, Any] = {}
+    speed = float(point.get("speed_m_s", sc.speed_m_s or 0.0))
+    wing_rho = campaign_rho(campaign)
+    rho = isa_density_kg_m3(point["altitude_m"]) if "altitude_m" in point else wing_rho
+    if "altitude_m" in point:
+        over = merge_tables(over, {"aero": {"rho_kg_m3": rho}})
+    if "patch_angle_deg" in point:
+        over = merge_tables(over, {"patches": {"angle_deg": float(point["patch_angle_deg"])}})
+    gust = dict(sc.gust) if sc.gust is not None else None
+    if "gradient_ft" in point:
+        if campaign.reference_velocity == "cs25":
+            u_ref = cs25_reference_velocity_m_s(float(point.get("altitude_m", 0.0)))
+        else:
+            u_ref = float(campaign.reference_velocity)
+        gust = {
+            "type": "one_minus_cosine",
+            "gradient_m": float(point["gradient_ft"]) * FOOT_M,
+            "reference_velocity_m_s": u_ref,
+            "flight_profile_alleviation": campaign.flight_profile_alleviation,
+            "air_density_ratio": rho / RHO_SEA_LEVEL_KG_M3,
+            "spanwise": sc.spanwise.kind if hasattr(sc.spanwise, "kind") else "uniform",
+        }
+        if "start_m" in (sc.gust or {}):
+            gust["start_m"] = sc.gust["start_m"]
+    variant_name = str(point.get("variant", campaign.variant))
+    variants = tuple(
+        _with_gains(v, point) if v.name == variant_name else v for v in sc.variants
+    )
+    scenario = dataclasses.replace(
+        sc,
+        wing_overrides=merge_tables(sc.wing_overrides, over),
+        speed_m_s=speed if sc.aero else sc.speed_m_s,
+        gust=gust,
+        variants=variants,
+    )
+    seed = int(point.get("turbulence_seed", sc.seed))
+    return Case(scenario, variant_name, seed)
+
+
+def campaign_rho(campaign: Campaign) -> float:
+    """Air density of the base scenario's wing (kg/m³)."""
+    sc = campaign.scenario
+    wing = sc.wing_for(sc.variants[0])
+    return float(wing.aero.rho_kg_m3) if wing.aero is not None else RHO_SEA_LEVEL_KG_M3
+
+
+def _with_gains(variant: Any, point: dict[str, Any]) -> Any:
+    ctrl = variant.controller
+    if "psi" in point:
+        ctrl = dataclasses.replace(ctrl, psi=float(point["psi"]))
+    lqr_over = {
+        k: float(point[a])
+        for a, k in (("lqr_voltage_v", "voltage_v"), ("lqr_tip_w_m", "tip_w_m"))
+        if a in point
+    }
+    if lqr_over:
+        if ctrl.lqr is None:
+            raise ConfigError("<campaign>", "axes.lqr_*", lqr_over, "a variant with an LQR")
+        ctrl = dataclasses.replace(ctrl, lqr=dataclasses.replace(ctrl.lqr, **lqr_over))
+    return dataclasses.replace(variant, controller=ctrl)
+
+
+def envelope_of(record: Any) -> dict[str, Any]:
+    """Peak and minimum of each envelope signal, and the correlated loads: the torque at
+    the moment's extremes and the moment at the torque's extremes."""
+    out: dict[str, Any] = {}
+    t = record.t_s
+    if len(t) == 0:
+        return out
+    sig = {}
+    for name in ENVELOPE_SIGNALS:
+        try:
+            y = np.asarray(record.signal(name), dtype=float)
+        except (KeyError, ValueError):
+            continue
+        if y.ndim == 2:  # voltages: the extreme over the patches
+            y_max, y_min = y.max(axis=1), y.min(axis=1)
+        else:
+            y_max = y_min = y
+        sig[name] = (y_max, y_min)
+        out[f"{name}_max"] = float(np.max(y_max))
+        out[f"{name}_min"] = float(np.min(y_min))
+    if "root_bending_nm" in sig and "root_torque_nm" in sig:
+        m, tq = sig["root_bending_nm"][0], sig["root_torque_nm"][0]
+        out["root_torque_at_moment_max_nm"] = float(tq[int(np.argmax(m))])
+        out["root_torque_at_moment_min_nm"] = float(tq[int(np.argmin(m))])
+        out["root_bending_at_torque_max_nm"] = float(m[int(np.argmax(tq))])
+        out["root_bending_at_torque_min_nm"] = float(m[int(np.argmin(tq))])
+    return out
+
+
+def evaluate(task: tuple[str, Case]) -> dict[str, Any]:
+    """Run one case and return its database row (top level: picklable for any engine).
+
+    Parameters
+    ----------
+    task : (hash, Case)
+    """
+    key, case = task
+    start = time.perf_counter()
+    with blas_threads():
+        try:
+            result = run_case(case)
+        except Exception as exc:  # a case's error is a result of the campaign
+            return {
+                "hash": key,
+                "status": "error",
+                "detail": f"{type(exc).__name__}: {exc}",
+                "metrics": {},
+                "run_time_s": time.perf_counter() - start,
+            }
+    rec = result.record
+    metrics = envelope_of(rec)
+    metrics["timestep_s"] = rec.meta.get("timestep_s")
+    return {
+        "hash": key,
+        "status": rec.status,
+        "detail": rec.status_detail,
+        "metrics": metrics,
+        "run_time_s": time.perf_counter() - start,
+    }
+
+
+# -- the linear screen -------------------------------------------------------------------
+
+
+def _condition_key(point: dict[str, Any]) -> str:
+    return json.dumps({k: v for k, v in point.items() if k != "gradient_ft"}, sort_keys=True)
+
+
+def linear_screen(
+    campaign: Campaign, points: list[tuple[str, dict[str, Any]]]
+) -> tuple[dict[str, dict[str, Any]], dict[str, Any]]:
+    """The fast linear path over the given (hash, point) cases (module
+    :mod:`avc_mj.modal.linear_campaign`): returns each case's linear envelope (or the reason
+    it was skipped) and timing."""
+    from avc_mj.modal.linear_campaign import (
+        aeroelastic_root_state_space,
+        batch_envelope,
+        design_projection,
+        linear_condition,
+    )
+    from avc_mj.modal.model import ModalModel
+    from avc_mj.runs.control_setup import make_controller, state_feedback_gain
+    from avc_mj.runs.scenario import build_gust
+
+    start = time.perf_counter()
+    out: dict[str, dict[str, Any]] = {}
+    groups: dict[str, list[tuple[str, dict[str, Any]]]] = {}
+    for h, p in points:
+        groups.setdefault(_condition_key(p), []).append((h, p))
+    sc = campaign.scenario
+    lin = campaign.linear
+    periods = {v.controller.period_s for v in sc.variants if v.controller.kind != "none"}
+    dt = min(periods) if periods else (sc.sample_period_s or 0.005)
+    n_steps = int(math.floor(sc.duration_s / dt + 1e-9)) + 1
+    t = np.arange(n_steps) * dt
+    conds, gusts, members = [], [], []
+    with blas_threads():
+        for items in groups.values():
+            case0 = campaign.case_for(items[0][1])
+            scen, variant = case0.scenario, case0.spec
+            if not scen.aero:
+                for h, _ in items:
+                    out[h] = {"skipped": "the linear path needs [flight] aero = true"}
+                continue
+            wing = scen.wing_for(variant)
+            model = ModalModel(wing, lin.bending_modes, lin.torsion_modes)
+            ss = aeroelastic_root_state_space(model, wing.aero, scen.spanwise)
+            F = None
+            if variant.controller.kind != "none":
+                from avc_mj.modal.aero import aeroelastic_state_space
+
+                design = ModalModel(wing, scen.design_bending_modes, scen.design_torsion_modes)
+                plant = (
+                    aeroelastic_state_space(design, wing.aero, scen.spanwise)
+                    if scen.design_with_aero
+                    else design.state_space()
+                )
+                ctrl = make_controller(
+                    variant.controller, design, plant, file=str(sc.source),
+                    field=f"variants[{variant.name}]",
+                )  # fmt: skip
+                Fd = state_feedback_gain(ctrl, plant.nstates)
+                if Fd is None or plant.nstates != 2 * design.n:
+                    for h, _ in items:
+                        out[h] = {"skipped": f"controller {variant.controller.kind} is dynamic"}
+                    continue
+                P = design_projection(model, design.nb, design.nt)
+                Z = np.zeros_like(P)
+                F = Fd @ np.block([[P, Z], [Z, P]])
+            cond = linear_condition(
+                ss, dt, feedback=F, v_max_v=model.v_max_v,
+                control_period_s=variant.controller.period_s if F is not None else None,
+            )  # fmt: skip
+            g = np.empty((n_steps, len(items)))
+            for j, (_, p) in enumerate(items):
+                gust = build_gust(campaign.case_for(p).scenario, 0)
+                g[:, j] = 0.0 if gust is None else np.asarray(gust.velocity_m_s(t), dtype=float)
+            conds.append(cond)
+            gusts.append(g)
+            members.append(items)
+        built = time.perf_counter()
+        envs = batch_envelope(conds, gusts) if conds else []
+    for items, env in zip(members, envs, strict=True):
+        for j, (h, _) in enumerate(items):
+            out[h] = {k: float(v[j]) for k, v in env.items()}
+    wall = time.perf_counter() - start
+    timing = {
+        "cases": len(points),
+        "conditions": len(conds),
+        "dt_s": dt,
+        "build_s": built - start,
+        "wall_s": wall,
+        "cases_per_s": len(points) / wall if wall > 0 else None,
+    }
+    return out, timing
+
+
+# -- running a campaign ------------------------------------------------------------------
+
+
+@dataclass
+class Progress:
+    """Cases done, rate and time left, drawn on one line of ``stream``."""
+
+    total: int
+    stream: Any = None
+    done: int = 0
+    start: float = dataclasses.field(default_factory=time.perf_counter)
+
+    def tick(self) -> None:
+        self.done += 1
+        if self.stream is None:
+            return
+        el = time.perf_counter() - self.start
+        rate = self.done / el if el > 0 else 0.0
+        left = (self.total - self.done) / rate if rate > 0 else float("nan")
+        width = 30
+        fill = int(width * self.done / max(self.total, 1))
+        self.stream.write(
+            f"\r[{'#' * fill}{'.' * (width - fill)}] {self.done}/{self.total} cases  "
+            f"{rate:.3g} cases/s  left {_hms(left)}   "
+        )
+        self.stream.flush()
+        if self.done == self.total:
+            self.stream.write("\n")
+
+
+def _hms(s: float) -> str:
+    if not math.isfinite(s):
+        return "?"
+    s = int(round(s))
+    return f"{s // 3600}:{s % 3600 // 60:02d}:{s % 60:02d}"
+
+
+def run_campaign(
+    campaign: Campaign,
+    out_dir: str | Path,
+    *,
+    engine: str = "local",
+    workers: int | None = None,
+    scheduler: str | None = None,
+    limit: int | None = None,
+    linear_only: bool = False,
+    progress_stream: Any = None,
+    plots: bool = True,
+) -> dict[str, Any]:
+    """Run (or resume) a campaign into ``out_dir`` and return its summary.
+
+    Every point is registered in ``out_dir/campaign.sqlite``; the linear screen runs on all
+    of them; MuJoCo runs every case not yet done (``linear_only``: only the linear screen's
+    critical cases), at most ``limit`` of them this time. Then the envelope files:
+    ``envelope.json``, ``envelope.txt``, ``cases.csv`` and the plots.
+    """
+    from avc_mj.analysis.envelope import compare_linear, critical_cases, envelope, envelope_table
+    from avc_mj.core.files import atomic_write_text as write_text_atomic
+    from avc_mj.runs.campaign_db import CampaignDB
+    from avc_mj.runs.engines import run_tasks
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    points = campaign.points()
+    keyed = [(campaign.case_hash(p), p) for p in points]
+    with CampaignDB(out / "campaign.sqlite") as db:
+        db.set_meta(name=campaign.name, campaign_text=campaign.text, version=__version__)
+        db.add_cases((i, h, p) for i, (h, p) in enumerate(keyed))
+        lin, lin_timing = linear_screen(campaign, keyed)
+        db.record_linear(lin.items())
+        rows = db.rows()
+        lin_env = envelope(rows, "linear")
+        critical = critical_cases(lin_env)
+        wanted = critical if linear_only else [h for h, _ in keyed]
+        todo = db.pending(wanted)
+        skipped = len(wanted) - len(todo)
+        if limit is not None:
+            todo = todo[:limit]
+        by_hash = dict(keyed)
+        tasks = [(h, campaign.case_for(by_hash[h])) for h in todo]
+        bar = Progress(len(tasks), progress_stream)
+        t_mj = time.perf_counter()
+        failed = 0
+        for row in run_tasks(
+            evaluate, tasks, engine=engine, workers=workers, scheduler=scheduler
+        ):
+            db.record(row)
+            failed += row["status"] not in ("completed",)
+            bar.tick()
+        mj_wall = time.perf_counter() - t_mj
+        rows = db.rows()
+        mj_env = envelope(rows, "metrics")
+        comparison = compare_linear(rows, critical, campaign.linear.tolerance)
+        counts = db.counts()
+        db.export_csv(out / "cases.csv")
+    report = {
+        "name": campaign.name,
+        "envelope": mj_env,
+        "linear_envelope": lin_env,
+        "critical_cases": critical,
+        "linear_vs_mujoco": comparison,
+        "linear_timing": lin_timing,
+    }
+    write_text_atomic(out / "envelope.json", json.dumps(report, indent=2, default=str))
+    write_text_atomic(
+        out / "envelope.txt",
+        "MuJoCo envelope\n" + envelope_table(mj_env) + "\n\nLinear screen envelope\n"
+        + envelope_table(lin_env) + "\n",
+    )  # fmt: skip
+    if plots:
+        from avc_mj.results.envelope_plots import plot_correlated_loads, plot_tuning_curves
+
+        for src, tag in (("metrics", "mujoco"), ("linear", "linear")):
+            plot_tuning_curves(rows, out / f"tuning_curve_{tag}.png", src)
+            plot_correlated_loads(rows, out / f"correlated_loads_{tag}.png", src)
+    done = sum(counts.get(s, 0) for s in ("completed", "diverged"))
+    wall = time.perf_counter() - t0
+    return {
+        "cases": len(keyed),
+        "done": done,
+        "failed": sum(v for k, v in counts.items() if k not in ("completed", "pending")),
+        "ran": len(tasks),
+        "already_done": skipped,
+        "failed_this_run": failed,
+        "wall_s": wall,
+        "mujoco_wall_s": mj_wall,
+        "cases_per_s": len(tasks) / mj_wall if mj_wall > 0 and tasks else None,
+        "linear_cases_per_s": lin_timing["cases_per_s"],
+        "linear_vs_mujoco_max_rel": comparison["max_rel_difference"],
+        "linear_vs_mujoco_within": comparison["within"],
+        "engine": engine,
+        "out": str(out),
+    }

@@ -1,0 +1,125 @@
+"""Where a campaign's cases run: local processes (default) or a dask.distributed cluster.
+
+An engine maps a picklable top-level function over picklable tasks and yields each
+result as it finishes (any order: the campaign stores results by case hash). The function
+is pure (:func:`avc_mj.runs.case.run_case` underneath), so every engine gives the same
+numbers bit for bit: each case runs alone in one process with one BLAS thread, and no
+result depends on which worker or in which order it ran.
+
+- ``local``: ``workers`` processes (default: every core, ``os.cpu_count()``), started
+  with ``spawn`` (MuJoCo's aerodynamic callback is process-global: one case per process
+  at a time). ``workers = 1`` runs in this process (no start-up cost; tests).
+- ``dask``: a ``distributed.Client`` on ``scheduler`` (an address such as
+  ``tcp://10.0.0.5:8786``), or, without one, a local cluster of ``workers`` processes on
+  the loopback interface, started and shut down here. Needs ``avc-mj[cluster]``.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from typing import Any
+
+from avc_mj.core.errors import ArgumentError
+
+ENGINES = ("local", "dask")
+
+
+def default_workers() -> int:
+    """Cores this process may use."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # pragma: no cover - not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def run_tasks(
+    fn: Callable[[Any], Any],
+    tasks: Sequence[Any],
+    *,
+    engine: str = "local",
+    workers: int | None = None,
+    scheduler: str | None = None,
+) -> Iterator[Any]:
+    """Yield ``fn(task)`` for every task as each finishes (see the module docstring)."""
+    if engine not in ENGINES:
+        raise ArgumentError("engine", engine, f"one of {ENGINES}")
+    if workers is not None and (isinstance(workers, bool) or int(workers) < 1):
+        raise ArgumentError("workers", workers, "an integer >= 1")
+    if scheduler is not None and engine != "dask":
+        raise ArgumentError("scheduler", scheduler, "only with engine = 'dask'")
+    if not tasks:
+        return
+    n = workers or default_workers()
+    if engine == "local":
+        yield from _local(fn, tasks, n)
+    else:
+        yield from _dask(fn, tasks, n, scheduler)
+
+
+def _local(fn: Callable[[Any], Any], tasks: Sequence[Any], n: int) -> Iterator[Any]:
+    if n == 1:
+        for t in tasks:
+            yield fn(t)
+        return
+    ctx = multiprocessing.get_context("spawn")
+    env = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+    with _environment(env), ProcessPoolExecutor(max_workers=n, mp_context=ctx) as pool:
+        futures = [pool.submit(fn, t) for t in tasks]
+        try:
+            for f in as_completed(futures):
+                yield f.result()
+        finally:
+            for f in futures:
+                f.cancel()
+
+
+def _dask(
+    fn: Callable[[Any], Any], tasks: Sequence[Any], n: int, scheduler: str | None
+) -> Iterator[Any]:
+    try:
+        from distributed import Client, LocalCluster, as_completed as dask_completed
+    except ImportError as exc:
+        raise ArgumentError(
+            "engine", "dask", "an installed dask.distributed (pip install 'avc-mj[cluster]')"
+        ) from exc
+    cluster = None
+    if scheduler is None:
+        cluster = LocalCluster(
+            n_workers=n,
+            threads_per_worker=1,  # the aero callback is process-global
+            processes=True,
+            host="127.0.0.1",
+            dashboard_address=None,
+        )
+    client = Client(cluster if cluster is not None else scheduler)
+    try:
+        futures = client.map(fn, list(tasks), pure=False)
+        for f in dask_completed(futures):
+            yield f.result()
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+class _environment:
+    """Set environment variables for a block (the spawned workers inherit them)."""
+
+    def __init__(self, values: dict[str, str]) -> None:
+        self.values = values
+        self.saved: dict[str, str | None] = {}
+
+    def __enter__(self) -> None:
+        for k, v in self.values.items():
+            self.saved[k] = os.environ.get(k)
+            os.environ[k] = v
+
+    def __exit__(self, *exc: object) -> None:
+        for k, v in self.saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
