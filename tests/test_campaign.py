@@ -130,9 +130,10 @@ def test_dask_engine_identical(local_run):
     c, tmp, _ = local_run
     summary = run_campaign(c, tmp / "dask", engine="dask", workers=2, plots=False)
     assert summary["done"] == 6
-    with CampaignDB(tmp / "out" / "campaign.sqlite") as a, CampaignDB(
-        tmp / "dask" / "campaign.sqlite"
-    ) as b:
+    with (
+        CampaignDB(tmp / "out" / "campaign.sqlite") as a,
+        CampaignDB(tmp / "dask" / "campaign.sqlite") as b,
+    ):
         ra = {r["hash"]: r["metrics"] for r in a.rows()}
         rb = {r["hash"]: r["metrics"] for r in b.rows()}
     assert ra.keys() == rb.keys()
@@ -174,9 +175,7 @@ def test_killed_campaign_resumes_with_the_rest(local_run, tmp_path):
     assert summary["already_done"] == finished
     assert summary["ran"] == 6 - finished
     assert summary["done"] == 6
-    with CampaignDB(out / "campaign.sqlite") as a, CampaignDB(
-        tmp / "out" / "campaign.sqlite"
-    ) as b:
+    with CampaignDB(out / "campaign.sqlite") as a, CampaignDB(tmp / "out" / "campaign.sqlite") as b:
         assert {r["hash"]: r["metrics"] for r in a.rows()} == {
             r["hash"]: r["metrics"] for r in b.rows()
         }

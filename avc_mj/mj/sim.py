@@ -23,8 +23,8 @@ import numpy as np
 from avc_mj.config.aero import AeroParams
 from avc_mj.controllers import signals as sig
 from avc_mj.core.errors import SimulationDiverged
-from avc_mj.core.threads import blas_threads
 from avc_mj.core.record import Geometry, Record, record_signals
+from avc_mj.core.threads import blas_threads
 from avc_mj.core.watch import LeftRange, ResponseWatch, WatchLimits
 from avc_mj.mj.aero_callback import AeroCallback, installed
 from avc_mj.mj.build import WingModel

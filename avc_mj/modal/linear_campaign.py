@@ -40,7 +40,7 @@ def aero_root_rows(
     """Root loads (shear, moment, torque) of the strip-theory loads: (R_q, R_qdot, r_gust)
     with root_aero = R_q q + R_qdot q̇ + r_gust w_g, the rigid-shape virtual work of the
     lift and moment derivatives of :func:`avc_mj.physics.aero.strip_loads_linear`."""
-    s, w = model.quad.s_m, model.quad.weight_m
+    s = model.quad.s_m
     props = model.section_arrays(s)
     der = strip_loads_linear(params, props["chord_m"], props["elastic_axis_chord"])
     phi, psi = model.bending_shapes(s), model.torsion_shapes(s)

@@ -30,8 +30,8 @@ import numpy as np
 import scipy.linalg
 
 from avc_mj.config.wing import WingConfig
-from avc_mj.core.errors import ArgumentError
 from avc_mj.controllers import signals as sig
+from avc_mj.core.errors import ArgumentError
 from avc_mj.physics.piezo import PatchActions
 from avc_mj.physics.sections import WingSections
 from avc_mj.physics.shapes import bending_shape, torsion_shape
@@ -219,9 +219,7 @@ class ModalModel:
         s, w = self.quad.s_m, self.quad.weight_m
         f = np.broadcast_to(np.asarray(lift_n_per_m, dtype=float), s.shape)
         mt = np.broadcast_to(np.asarray(pitch_nm_per_m, dtype=float), s.shape)
-        gen = np.concatenate(
-            [self.bending_shapes(s) @ (w * f), self.torsion_shapes(s) @ (w * mt)]
-        )
+        gen = np.concatenate([self.bending_shapes(s) @ (w * f), self.torsion_shapes(s) @ (w * mt)])
         q = np.linalg.solve(self.K, gen)
         if method == "summation":
             r = self.root_rows
@@ -229,8 +227,10 @@ class ModalModel:
         if method == "displacement":
             root = self.section_arrays(np.array([0.0]))
             shear = np.concatenate(
-                [-root["ei_nm2"][0] * self.bending_shapes(np.array([0.0]), 3)[:, 0],
-                 np.zeros(self.nt)]
+                [
+                    -root["ei_nm2"][0] * self.bending_shapes(np.array([0.0]), 3)[:, 0],
+                    np.zeros(self.nt),
+                ]
             )
             return np.array([shear @ q, self.c_root_moment @ q, self.c_root_torque @ q])
         raise ArgumentError("method", method, "'summation' or 'displacement'")

@@ -27,7 +27,9 @@ def plot_tuning_curves(
         curves = tuning_curve(rows, q, source)
         for k, (label, c) in enumerate(sorted(curves.items())):
             col = f"C{k % 10}"
-            ax.plot(c["axis"], c["max"], ".", ms=3, color=col, label=label if len(curves) < 13 else None)
+            ax.plot(
+                c["axis"], c["max"], ".", ms=3, color=col, label=label if len(curves) < 13 else None
+            )
             ax.plot(c["axis"], c["min"], ".", ms=3, color=col, alpha=0.4)
         ax.set_ylabel(f"{q}\n[{QUANTITIES[q]}]", fontsize=8)
         ax.grid(True, alpha=0.3)

@@ -24,10 +24,10 @@ from typing import Any
 
 import numpy as np
 
-from avc_mj import __version__
 from avc_mj.config.tomlcheck import Table, load_toml
 from avc_mj.config.wing import merge_tables
 from avc_mj.core.errors import ConfigError
+from avc_mj.core.provenance import versions
 from avc_mj.core.threads import blas_threads
 from avc_mj.physics.gusts import FOOT_M, REGULATION_GRADIENT_RANGE_FT
 from avc_mj.runs.case import Case, run_case
@@ -166,7 +166,7 @@ class Campaign:
                 "segments": self.scenario.segments,
                 "scenario": self.scenario.scenario_text,
                 "wing": self.scenario.wing_text,
-                "version": __version__,
+                "version": versions().get("avc-mj", "unknown"),
             },
             sort_keys=True,
         )
@@ -324,9 +324,7 @@ def build_case(campaign: Campaign, point: dict[str, Any]) -> Case:
         if "start_m" in (sc.gust or {}):
             gust["start_m"] = sc.gust["start_m"]
     variant_name = str(point.get("variant", campaign.variant))
-    variants = tuple(
-        _with_gains(v, point) if v.name == variant_name else v for v in sc.variants
-    )
+    variants = tuple(_with_gains(v, point) if v.name == variant_name else v for v in sc.variants)
     scenario = dataclasses.replace(
         sc,
         wing_overrides=merge_tables(sc.wing_overrides, over),
@@ -585,7 +583,11 @@ def run_campaign(
     points = campaign.points()
     keyed = [(campaign.case_hash(p), p) for p in points]
     with CampaignDB(out / "campaign.sqlite") as db:
-        db.set_meta(name=campaign.name, campaign_text=campaign.text, version=__version__)
+        db.set_meta(
+            name=campaign.name,
+            campaign_text=campaign.text,
+            version=versions().get("avc-mj", "unknown"),
+        )
         db.add_cases((i, h, p) for i, (h, p) in enumerate(keyed))
         lin, lin_timing = linear_screen(campaign, keyed)
         db.record_linear(lin.items())
@@ -602,9 +604,7 @@ def run_campaign(
         bar = Progress(len(tasks), progress_stream)
         t_mj = time.perf_counter()
         failed = 0
-        for row in run_tasks(
-            evaluate, tasks, engine=engine, workers=workers, scheduler=scheduler
-        ):
+        for row in run_tasks(evaluate, tasks, engine=engine, workers=workers, scheduler=scheduler):
             db.record(row)
             failed += row["status"] not in ("completed",)
             bar.tick()

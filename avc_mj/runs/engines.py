@@ -66,7 +66,7 @@ def _local(fn: Callable[[Any], Any], tasks: Sequence[Any], n: int) -> Iterator[A
         return
     ctx = multiprocessing.get_context("spawn")
     env = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
-    with _environment(env), ProcessPoolExecutor(max_workers=n, mp_context=ctx) as pool:
+    with _Environment(env), ProcessPoolExecutor(max_workers=n, mp_context=ctx) as pool:
         futures = [pool.submit(fn, t) for t in tasks]
         try:
             for f in as_completed(futures):
@@ -80,7 +80,8 @@ def _dask(
     fn: Callable[[Any], Any], tasks: Sequence[Any], n: int, scheduler: str | None
 ) -> Iterator[Any]:
     try:
-        from distributed import Client, LocalCluster, as_completed as dask_completed
+        from distributed import Client, LocalCluster
+        from distributed import as_completed as dask_completed
     except ImportError as exc:
         raise ArgumentError(
             "engine", "dask", "an installed dask.distributed (pip install 'avc-mj[cluster]')"
@@ -105,7 +106,7 @@ def _dask(
             cluster.close()
 
 
-class _environment:
+class _Environment:
     """Set environment variables for a block (the spawned workers inherit them)."""
 
     def __init__(self, values: dict[str, str]) -> None:
