@@ -126,7 +126,9 @@ def test_local_campaign_rows_and_files(local_run):
 
 
 def test_dask_engine_identical(local_run):
-    pytest.importorskip("distributed")
+    pytest.importorskip(
+        "distributed", reason="the cluster extra is not installed (make test installs it)"
+    )
     c, tmp, _ = local_run
     summary = run_campaign(c, tmp / "dask", engine="dask", workers=2, plots=False)
     assert summary["done"] == 6

@@ -15,6 +15,7 @@ from collections.abc import Sequence
 from avc_mj.cli import (
     aircraft,
     aircraft_run,
+    campaign,
     compare,
     identify,
     mjcf,
@@ -26,7 +27,18 @@ from avc_mj.cli import (
 from avc_mj.core import provenance
 from avc_mj.core.errors import AvcMjError
 
-SUBCOMMANDS = (modes, runs, mjcf, compare, stability, identify, slewing, aircraft, aircraft_run)
+SUBCOMMANDS = (
+    modes,
+    runs,
+    mjcf,
+    compare,
+    stability,
+    identify,
+    slewing,
+    aircraft,
+    aircraft_run,
+    campaign,
+)
 
 
 def versions() -> str:

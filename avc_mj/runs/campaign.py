@@ -440,7 +440,7 @@ def linear_screen(
         linear_condition,
     )
     from avc_mj.modal.model import ModalModel
-    from avc_mj.runs.control_setup import make_controller, state_feedback_gain
+    from avc_mj.runs.control_setup import make_controller
     from avc_mj.runs.scenario import build_gust
 
     start = time.perf_counter()
@@ -480,7 +480,7 @@ def linear_screen(
                     variant.controller, design, plant, file=str(sc.source),
                     field=f"variants[{variant.name}]",
                 )  # fmt: skip
-                Fd = state_feedback_gain(ctrl, plant.nstates)
+                Fd = _state_gain(ctrl, plant.nstates)
                 if Fd is None or plant.nstates != 2 * design.n:
                     for h, _ in items:
                         out[h] = {"skipped": f"controller {variant.controller.kind} is dynamic"}
@@ -652,3 +652,9 @@ def run_campaign(
         "engine": engine,
         "out": str(out),
     }
+
+
+def _state_gain(controller: Any, n_states: int) -> Any:
+    """The static state gain of a law (None for dynamic laws), see ``state_feedback``."""
+    gain_of = getattr(controller, "state_feedback", None)
+    return None if gain_of is None else gain_of(n_states)
