@@ -70,17 +70,16 @@ def test_wagner_from_theodorsen_sine_transform() -> None:
     """Wagner's function from C(k) (the transform kussner_exact uses, checked on a known
     case): phi(0+) = 1/2 and Jones's approximation within 0.01 (BAH Fig. 5-23)."""
     s = np.array([0.5, 2.0, 10.0])
+
+    def integrand(k: float) -> float:  # (Re C − 1)/k: bounded at k = 0 (see kussner_exact)
+        k = max(k, 1e-12)
+        return (float(th.theodorsen(k).real) - 1.0) / k
+
     vals = [
-        2
+        1.0
+        + 2.0
         / np.pi
-        * scipy.integrate.quad(
-            lambda k: float(th.theodorsen(max(k, 1e-12)).real) / max(k, 1e-12),
-            0.0,
-            np.inf,
-            weight="sin",
-            wvar=si,
-            limlst=200,
-        )[0]
+        * scipy.integrate.quad(integrand, 0.0, np.inf, weight="sin", wvar=si, limlst=200)[0]
         for si in s
     ]
     assert vals == pytest.approx(th.wagner_approx(s), abs=1e-2)
