@@ -31,7 +31,7 @@ format: $(STAMP)
 picture: $(STAMP)
 	rm -rf runs/picture
 	$(BIN)/avc-mj demo --out runs/picture
-	cp runs/picture/tip_twist.png docs/demo.png
+	cp runs/picture/fig4_2_tip_twist.png docs/demo.png
 
 mjcf: $(STAMP)
 	$(BIN)/avc-mj mjcf --all

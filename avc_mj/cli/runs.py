@@ -11,6 +11,11 @@ from avc_mj.data import scenarios_dir
 from avc_mj.runs.run_folder import terminate_as_interrupt
 
 
+#: What ``avc-mj demo`` (and ``make demo``) runs: the thesis's system, the whole aircraft.
+#: The clamped half-wing demo stays a scenario (``scenarios/demo.toml``).
+DEMO_SCENARIO = "demo_aircraft.toml"
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     """Exit 0 when every variant completed, 1 when one diverged, 130 when interrupted."""
     from avc_mj.runs.aircraft_scenario import is_aircraft_scenario
@@ -55,9 +60,10 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
-    """The main job: the shipped demo scenario, written only into its run folder."""
+    """The main job: the thesis's UAV in free flight through a gust (the shipped
+    ``demo_aircraft.toml``), written only into its run folder."""
     ns = argparse.Namespace(
-        scenario=str(scenarios_dir() / "demo.toml"),
+        scenario=str(scenarios_dir() / DEMO_SCENARIO),
         out=args.out,
         seed=None,
         no_rerun=False,
@@ -94,7 +100,9 @@ def cmd_view(args: argparse.Namespace) -> int:
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("demo", help="the main job (what `make demo` runs): the demo scenario")
+    p = sub.add_parser(
+        "demo", help="the main job (what `make demo` runs): the UAV flying through a gust"
+    )
     p.add_argument("--out", default=None, help="output directory (default runs/demo-<time>)")
     p.add_argument("--overwrite", action="store_true", help="replace a non-empty --out folder")
     p.set_defaults(func=cmd_demo)
