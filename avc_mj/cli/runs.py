@@ -10,7 +10,6 @@ from avc_mj.core.errors import AvcMjError
 from avc_mj.data import scenarios_dir
 from avc_mj.runs.run_folder import terminate_as_interrupt
 
-
 #: What ``avc-mj demo`` (and ``make demo``) runs: the thesis's system, the whole aircraft.
 #: The clamped half-wing demo stays a scenario (``scenarios/demo.toml``).
 DEMO_SCENARIO = "demo_aircraft.toml"

@@ -26,9 +26,9 @@ from avc_mj.core.errors import SimulationDiverged
 from avc_mj.core.record import Geometry, Record, record_signals
 from avc_mj.core.threads import blas_threads
 from avc_mj.core.watch import LeftRange, ResponseWatch, WatchLimits
-from avc_mj.mj.aero_callback import AeroCallback
 from avc_mj.mj.build import WingModel
 from avc_mj.mj.callbacks import installed
+from avc_mj.mj.unsteady_callback import make_callback
 from avc_mj.physics.gusts import GustField, SpanwiseDistribution, TipForceHistory
 from avc_mj.physics.sections import WingSections
 
@@ -211,7 +211,7 @@ def simulate(
     s_idx = [out_idx[name] for name in sig.family(sig.SENSOR, n_patch)]
     patch_act = np.asarray(wm.patch_actuator_ids, dtype=int)
     gust_fn = None if gust is None else (lambda t: float(gust.velocity_m_s(t)))
-    cb = AeroCallback(wm, aero, gust=gust_fn, spanwise=spanwise) if aero is not None else None
+    cb = make_callback(wm, aero, gust=gust_fn, spanwise=spanwise) if aero is not None else None
     seg_s = wm.node_s_m / wm.span_m
     span_factor = (spanwise or SpanwiseDistribution("uniform")).factor(seg_s)
     period = getattr(controller, "period_s", None)
@@ -251,6 +251,9 @@ def simulate(
     try:
         with ctx, blas_threads():
             mujoco.mj_forward(m, d)
+            if cb is not None and hasattr(cb, "start_at_rest"):
+                cb.start_at_rest(d)  # unsteady: lag states at their steady values (trim)
+                mujoco.mj_forward(m, d)
             for step in range(n_steps + 1):
                 t = d.time
                 if tip_load is not None:

@@ -25,6 +25,8 @@ from avc_mj.mj.aero_callback import AeroCallback
 from avc_mj.mj.build import build_wing
 from avc_mj.mj.sim import SimOptions, simulate
 from avc_mj.mj.trim import static_equilibrium
+from avc_mj.mj.unsteady import add_lag_states, deformed_equilibrium
+from avc_mj.mj.unsteady_callback import make_callback
 from avc_mj.modal.aero import aeroelastic_state_space
 from avc_mj.modal.model import ModalModel
 from avc_mj.runs.control_setup import linear_eigenvalues, make_controller
@@ -95,6 +97,8 @@ def run_case(
     wm = build_wing(wing)
     design = ModalModel(wing, scenario.design_bending_modes, scenario.design_torsion_modes)
     aero = wing.aero if scenario.aero else None
+    if aero is not None and aero.unsteady:
+        wm = add_lag_states(wm, aero)  # lag/gust states in act; the step honours their rates
     if aero is not None and scenario.design_with_aero:
         plant = aeroelastic_state_space(design, aero, scenario.spanwise)
     else:
@@ -125,7 +129,10 @@ def run_case(
     if aero is not None and scenario.start_from_trim:
         cb = AeroCallback(wm, aero)
         if np.any(cb.coef[[0, 5, 10]] != 0.0):  # a steady load: start at trim
-            qpos0 = static_equilibrium(cb)
+            if aero.unsteady:  # the equilibrium of the callback the run flies with
+                qpos0, _ = deformed_equilibrium(make_callback(wm, aero))
+            else:
+                qpos0 = static_equilibrium(cb)
     rec = simulate(
         wm,
         options,
