@@ -127,3 +127,10 @@ def test_exit_codes(tmp_path) -> None:
     assert main(["run", str(tmp_path / "missing.toml")]) == 2
     out = tmp_path / "ok"
     assert main(["run", str(_one_variant(tmp_path)), "--out", str(out), "--quiet"]) == 0
+
+
+def test_list_shows_every_shipped_scenario_valid(capsys) -> None:
+    assert main(["list"]) == 0
+    out = capsys.readouterr().out
+    assert "INVALID" not in out
+    assert "demo_aircraft.toml" in out and "demo.toml" in out

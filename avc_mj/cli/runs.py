@@ -73,16 +73,22 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
 
 def cmd_list(args: argparse.Namespace) -> int:
+    from avc_mj.runs.aircraft_scenario import is_aircraft_scenario, load_aircraft_scenario
     from avc_mj.runs.scenario import load_scenario
 
     folder = scenarios_dir()
     print(f"shipped scenarios in {folder}:")
     for path in sorted(folder.glob("*.toml")):
         try:
-            sc = load_scenario(path)
-            print(f"{path.name:<28} {len(sc.variants)} variant(s)  {sc.description}")
+            if is_aircraft_scenario(path):
+                sc = load_aircraft_scenario(path)
+                n, kind = len(sc.variants), "aircraft"
+            else:
+                sc = load_scenario(path)
+                n, kind = len(sc.variants), "wing"
+            print(f"{path.name:<32} {kind:<8} {n} variant(s)  {sc.description}")
         except AvcMjError as exc:
-            print(f"{path.name:<28} INVALID: {exc}")
+            print(f"{path.name:<32} INVALID: {exc}")
     return 0
 
 
