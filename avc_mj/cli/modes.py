@@ -27,9 +27,13 @@ def cmd_modes(args: argparse.Namespace) -> int:
         return modes_main(args.wing, hub=args.hub, as_json=args.json)
     model = _modal_for(args.wing, args.bending_modes, args.torsion_modes)
     modes = model.modes
+    # the same wing with many assumed modes: a few design modes are visibly unconverged
+    ref = ModalModel(model.wing, CONVERGED_MODES, CONVERGED_MODES).modes
+    converged = [_nearest_of_kind(m, ref) for m in modes]
     if args.json:
         out = {
             "wing": model.wing.name,
+            "converged_reference": f"{CONVERGED_MODES} + {CONVERGED_MODES} assumed modes",
             "modes": [
                 {
                     "index": m.index,
@@ -37,20 +41,37 @@ def cmd_modes(args: argparse.Namespace) -> int:
                     "omega_rad_s": m.omega_rad_s,
                     "freq_hz": m.freq_hz,
                     "damping_ratio": m.damping_ratio,
+                    "converged_omega_rad_s": c,
                 }
-                for m in modes
+                for m, c in zip(modes, converged, strict=True)
             ],
         }
         print(json.dumps(out, indent=2))
         return 0
     print(f"wing: {model.wing.name}  ({model.nb} bending + {model.nt} torsion assumed modes)")
-    print(f"{'index':>5}  {'kind':<8}  {'omega rad/s':>12}  {'f Hz':>10}  {'damping':>8}")
-    for m in modes:
+    print(
+        f"{'index':>5}  {'kind':<8}  {'omega rad/s':>12}  {'converged':>10}  {'diff %':>7}  "
+        f"{'f Hz':>10}  {'damping':>8}"
+    )
+    for m, c in zip(modes, converged, strict=True):
         print(
-            f"{m.index:>5}  {m.kind:<8}  {m.omega_rad_s:>12.5g}  {m.freq_hz:>10.5g}  "
-            f"{m.damping_ratio:>8.4f}"
+            f"{m.index:>5}  {m.kind:<8}  {m.omega_rad_s:>12.5g}  {c:>10.5g}  "
+            f"{100 * (m.omega_rad_s / c - 1):>+7.2f}  {m.freq_hz:>10.5g}  {m.damping_ratio:>8.4f}"
         )
+    print(
+        f"converged: the same wing with {CONVERGED_MODES} + {CONVERGED_MODES} assumed modes; "
+        "a large difference says the file's mode counts are too few for that mode"
+    )
     return 0
+
+
+#: Assumed modes per family of the converged reference printed beside the file's modes.
+CONVERGED_MODES = 24
+
+
+def _nearest_of_kind(mode, reference) -> float:
+    same = [r for r in reference if r.kind == mode.kind] or reference
+    return min((r.omega_rad_s for r in same), key=lambda w: abs(w - mode.omega_rad_s))
 
 
 def cmd_piezo(args: argparse.Namespace) -> int:
@@ -63,11 +84,16 @@ def cmd_piezo(args: argparse.Namespace) -> int:
         }
         print(json.dumps(out, indent=2))
         return 0
-    print(f"wing: {model.wing.name}: generalized force per volt (rows: modes, N·m/V or N/V)")
+    if not model.n_patches:
+        print(f"wing: {model.wing.name} has no patches ([patches] table): no forces per volt")
+        return 0
+    print(f"wing: {model.wing.name}: generalized force per volt of each patch")
     header = " ".join(f"{p:>11}" for p in model.patch_labels)
-    print(f"{'':<10} {header}")
+    print(f"{'':<10} {'unit':<6} {header}")
     for label, row in zip(model.coordinate_labels, model.Eu, strict=True):
-        print(f"{label:<10} " + " ".join(f"{v:>11.4e}" for v in row))
+        # bending coordinates are tip-normalised deflections (m): N/V; torsion twists: N·m/V
+        unit = "N/V" if label.startswith("bending") else "N·m/V"
+        print(f"{label:<10} {unit:<6} " + " ".join(f"{v:>11.4e}" for v in row))
     if model.n_patches:
         print(f"voltage limit: {model.v_max_v[0]:.6g} V per patch")
     return 0

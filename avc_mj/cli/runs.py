@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
@@ -99,6 +100,15 @@ def cmd_view(args: argparse.Namespace) -> int:
     rrd = path / "recording.rrd" if path.is_dir() else path
     if not rrd.is_file():
         print(f"avc-mj: no recording at {rrd}", file=sys.stderr)
+        return 2
+    if sys.platform.startswith("linux") and not (
+        os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+    ):
+        print(
+            f"avc-mj: no display (DISPLAY and WAYLAND_DISPLAY are unset): copy {rrd} to a "
+            "machine with a desktop and open it with `python -m rerun FILE`",
+            file=sys.stderr,
+        )
         return 2
     view(rrd)
     return 0

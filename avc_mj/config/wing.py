@@ -109,6 +109,34 @@ class PatchSet:
         return np.column_stack([starts, starts + self.extent_m])
 
 
+#: Largest assumed-mode count per family and segment count a file or a flag may ask for
+#: (numerical limits: beyond them the shapes lose orthogonality or a model stops fitting the
+#: machine; one validator for files and flags, :func:`check_model_counts`).
+MAX_MODES = 60
+MAX_SEGMENTS = 512
+
+
+def check_model_counts(
+    bending: int | None = None, torsion: int | None = None, segments: int | None = None
+) -> None:
+    """Raise :class:`~avc_mj.core.errors.ArgumentError` for counts a file could not hold."""
+    from avc_mj.core.errors import ArgumentError
+
+    for name, value, lo, hi in (
+        ("bending_modes", bending, 0, MAX_MODES),
+        ("torsion_modes", torsion, 0, MAX_MODES),
+        ("segments", segments, 2, MAX_SEGMENTS),
+    ):
+        if value is None:
+            continue
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+            raise ArgumentError(name, value, f"an integer in [{lo}, {hi}]")
+        if not lo <= value <= hi:
+            raise ArgumentError(name, value, f"an integer in [{lo}, {hi}]")
+    if bending == 0 and torsion == 0:
+        raise ArgumentError("bending_modes", 0, "at least one mode in all (bending + torsion)")
+
+
 @dataclass(frozen=True)
 class ModelSettings:
     """Discretisation settings of both models."""
@@ -434,13 +462,13 @@ def _check_patches_inside(ps: PatchSet, span_m: float, file: str) -> None:
 def _read_model(t: Table) -> ModelSettings:
     d = ModelSettings()
     m = ModelSettings(
-        bending_modes=t.get_int("bending_modes", d.bending_modes, min=0, max=60),
-        torsion_modes=t.get_int("torsion_modes", d.torsion_modes, min=0, max=60),
+        bending_modes=t.get_int("bending_modes", d.bending_modes, min=0, max=MAX_MODES),
+        torsion_modes=t.get_int("torsion_modes", d.torsion_modes, min=0, max=MAX_MODES),
         bending_sign=t.get_str(
             "bending_sign", d.bending_sign, choices=("tip_positive", "root_curvature_positive")
         ),
         quadrature_points=t.get_int("quadrature_points", d.quadrature_points, min=8, max=2000),
-        segments=t.get_int("segments", d.segments, min=2, max=512),
+        segments=t.get_int("segments", d.segments, min=2, max=MAX_SEGMENTS),
         integrator=t.get_str(
             "integrator", d.integrator, choices=("auto", "euler", "implicitfast", "implicit", "rk4")
         ),

@@ -29,7 +29,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from avc_mj.config.wing import WingConfig, load_wing
+from avc_mj.config.wing import WingConfig, check_model_counts, load_wing
 from avc_mj.controllers import signals as sig
 from avc_mj.core.errors import ArgumentError, ConfigError
 from avc_mj.data import mjcf_dir, wings_dir
@@ -193,8 +193,7 @@ def _lag_cell_stiffness(wing: WingConfig, a_m: float, b_m: float) -> float:
 
 def _check_segments(wing: WingConfig, segments: int | None) -> int:
     n = wing.model.segments if segments is None else segments
-    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 2:
-        raise ArgumentError("segments", segments, "an integer >= 2 (or None: the file's)")
+    check_model_counts(segments=n)
     return int(n)
 
 

@@ -29,7 +29,7 @@ import control
 import numpy as np
 import scipy.linalg
 
-from avc_mj.config.wing import WingConfig
+from avc_mj.config.wing import WingConfig, check_model_counts
 from avc_mj.controllers import signals as sig
 from avc_mj.core.errors import ArgumentError
 from avc_mj.physics.piezo import PatchActions
@@ -95,6 +95,7 @@ class ModalModel:
         self.wing = wing
         self.nb = wing.model.bending_modes if bending_modes is None else bending_modes
         self.nt = wing.model.torsion_modes if torsion_modes is None else torsion_modes
+        check_model_counts(self.nb, self.nt)
         self.n = self.nb + self.nt
         self.span_m = wing.span_m
         self.sections = WingSections(wing)

@@ -301,6 +301,8 @@ def _read_variant(t: Table) -> Variant:
     if kind == "ppf":
         pt = t.get_table("ppf", required=True)
         modes = pt.get_float_list("target_modes", min=0)
+        if any(m != int(m) for m in modes):
+            raise pt.error("target_modes", modes, "whole mode numbers (0 is the first mode)")
         gains = pt.get_float_list("gain_fractions", min=0)
         if len(modes) != len(gains) or not modes or max(gains) >= 1.0:
             raise pt.error(

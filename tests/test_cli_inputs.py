@@ -1,0 +1,73 @@
+"""Flags and fields a careless or hostile user tries (issue 16 items 8, 10, 14, 18, 19)."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+from conftest import WINGS
+
+from avc_mj.cli.main import main
+
+BEAM = str(WINGS / "thesis_beam.toml")
+UAV = str(WINGS / "thesis_uav_wing.toml")
+
+
+@pytest.mark.parametrize(
+    ("argv", "field"),
+    [
+        (["modes", BEAM, "--bending-modes", "0", "--torsion-modes", "0"], "bending_modes"),
+        (["modes", BEAM, "--bending-modes", "-3"], "bending_modes"),
+        (["modes", BEAM, "--torsion-modes", "100000"], "torsion_modes"),
+        (["mjcf", BEAM, "-o", "/tmp/avc_mj_x.xml", "--segments", "100000"], "segments"),
+        (["compare", BEAM, "--segments", "513"], "segments"),
+    ],
+)
+def test_flags_share_the_files_bounds(argv, field, capsys) -> None:
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert f"'{field}'" in err and ("an integer in [" in err or "at least one mode" in err)
+
+
+def test_modes_print_the_converged_value_beside_few_design_modes(capsys) -> None:
+    """The thesis wing's 2 + 2 design modes: torsion 1 reads 33.007 rad/s against 32.42
+    converged (24 + 24 shapes); both are printed, 1.8 % apart."""
+    assert main(["modes", UAV, "--json"]) == 0
+    modes = json.loads(capsys.readouterr().out)["modes"]
+    t1 = next(m for m in modes if m["kind"] == "torsion")
+    assert t1["omega_rad_s"] == pytest.approx(33.007, rel=1e-4)
+    assert t1["converged_omega_rad_s"] == pytest.approx(32.419, rel=1e-4)
+
+
+def test_piezo_units_per_row_and_no_patches(capsys) -> None:
+    assert main(["piezo", BEAM]) == 0
+    out = capsys.readouterr().out
+    assert "bending1   N/V" in out and "torsion1   N·m/V" in out
+    assert main(["piezo", str(WINGS / "goland_wing.toml")]) == 0
+    assert "no patches" in capsys.readouterr().out
+
+
+def test_view_without_a_display_is_an_error(tmp_path, monkeypatch, capsys) -> None:
+    rrd = tmp_path / "recording.rrd"
+    rrd.write_bytes(b"x")
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    assert main(["view", str(tmp_path)]) == 2
+    assert "no display" in capsys.readouterr().err
+
+
+def test_ppf_target_modes_must_be_whole(tmp_path, capsys) -> None:
+    text = f"""name = "ppf"
+wing = "{BEAM}"
+duration_s = 0.01
+[[variants]]
+name = "ppf"
+controller = "ppf"
+[variants.ppf]
+target_modes = [0.7]
+gain_fractions = [0.5]
+"""
+    p = tmp_path / "s.toml"
+    p.write_text(text)
+    assert main(["run", str(p), "--out", str(tmp_path / "o")]) == 2
+    assert "target_modes" in capsys.readouterr().err
