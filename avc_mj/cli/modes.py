@@ -5,11 +5,12 @@ from __future__ import annotations
 import argparse
 import json
 
-from avc_mj.config.wing import load_wing
+from avc_mj.config.wing import check_model_counts, load_wing
 from avc_mj.modal.model import ModalModel
 
 
 def _modal_for(path: str, bending: int | None, torsion: int | None) -> ModalModel:
+    check_model_counts(bending, torsion)  # a flag is held to the file's bounds
     return ModalModel(load_wing(path), bending, torsion)
 
 

@@ -117,14 +117,18 @@ MAX_SEGMENTS = 512
 
 
 def check_model_counts(
-    bending: int | None = None, torsion: int | None = None, segments: int | None = None
+    bending: int | None = None,
+    torsion: int | None = None,
+    segments: int | None = None,
+    limit: int = MAX_MODES,
 ) -> None:
-    """Raise :class:`~avc_mj.core.errors.ArgumentError` for counts a file could not hold."""
+    """Raise :class:`~avc_mj.core.errors.ArgumentError` for counts a file could not hold
+    (``limit`` modes per family; code building a fine reference model may pass more)."""
     from avc_mj.core.errors import ArgumentError
 
     for name, value, lo, hi in (
-        ("bending_modes", bending, 0, MAX_MODES),
-        ("torsion_modes", torsion, 0, MAX_MODES),
+        ("bending_modes", bending, 0, limit),
+        ("torsion_modes", torsion, 0, limit),
         ("segments", segments, 2, MAX_SEGMENTS),
     ):
         if value is None:

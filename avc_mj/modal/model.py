@@ -36,6 +36,11 @@ from avc_mj.physics.piezo import PatchActions
 from avc_mj.physics.sections import WingSections
 from avc_mj.physics.shapes import bending_shape, torsion_shape
 
+#: Largest assumed-mode count per family of a model built in code (the converged and fine
+#: reference models of compare and stability use up to 200; a file or a flag is held to
+#: :data:`avc_mj.config.wing.MAX_MODES`). Numerical: the dense matrices grow as n².
+MODEL_MODE_LIMIT = 400
+
 #: The scalar outputs of every wing model, before the patch sensors s[k].
 WING_OUTPUTS = [sig.TIP_W, sig.TIP_THETA, sig.ROOT_MOMENT, sig.ROOT_TORQUE]
 
@@ -95,7 +100,7 @@ class ModalModel:
         self.wing = wing
         self.nb = wing.model.bending_modes if bending_modes is None else bending_modes
         self.nt = wing.model.torsion_modes if torsion_modes is None else torsion_modes
-        check_model_counts(self.nb, self.nt)
+        check_model_counts(self.nb, self.nt, limit=MODEL_MODE_LIMIT)
         self.n = self.nb + self.nt
         self.span_m = wing.span_m
         self.sections = WingSections(wing)
