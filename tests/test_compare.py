@@ -286,21 +286,12 @@ def test_cli_json_and_exit_code():
     assert max(abs(m["error_pct"]) for m in data["modes"]) < 1.0
 
 
-UNDAMPED_HALE = {
-    "name": "hale_undamped",
-    "structure": {
-        "span_m": 16.0,
-        "chord_m": 1.0,
-        "thickness_m": 0.04,
-        "ei_flap_nm2": 2.0e4,
-        "gj_nm2": 1.0e4,
-        "mass_per_length_kg_m": 0.75,
-        "torsional_inertia_kg_m": 0.1,
-        "elastic_axis_chord": 0.5,
-        "cg_chord": 0.5,
-        "damping_ratio": 0.0,
-    },
-}
+def _undamped_hale() -> dict:
+    """The structure of the Patil HALE wing (conftest's uniform wing), undamped."""
+    d = uniform_wing_dict(damping_ratio=0.0)
+    d.pop("model")
+    d["name"] = "hale_undamped"
+    return d
 
 
 @pytest.mark.parametrize("which", ["goland", "undamped_hale"])
@@ -313,7 +304,7 @@ def test_compare_passes_on_goland_and_an_undamped_hale_wing_at_32_segments(which
     wing = (
         load_wing(WINGS / "goland_wing.toml")
         if which == "goland"
-        else wing_from_dict(UNDAMPED_HALE)
+        else wing_from_dict(_undamped_hale())
     )
     result = compare(wing, CompareOptions(segments=32, items=("modes", "static", "response")))
     assert result.failures == [], result.failures
