@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from avc_mj.core.errors import ConfigError
@@ -96,3 +97,41 @@ def test_watch_growth_rule() -> None:
     w = ResponseWatch(WatchLimits(growth_window_s=1.0, growth_floor={"x": 0.1}))
     for k, p in enumerate([1.0, 1.1, 1.2, 1.3, 1.4, 1.5, 1.6]):  # rising, but x1.45 over 4
         w.update(float(k), {"x": p})
+
+
+def test_spectral_step_is_stable_accurate_and_divides_the_periods(tmp_path) -> None:
+    """The spectral rule on the UAV wing at 32 segments: the map with the air stays stable to
+    ~2 ms (10x the chain rule's 0.2 ms); with 5 ms control and 2 ms sample periods the step
+    is 1 ms (dividing both); a run with the rule (no periods to divide: 0.8 of the limit)
+    peaks within 0.2 % of a 0.2 ms run."""
+    import mujoco
+
+    from avc_mj.config.wing import load_wing
+    from avc_mj.mj.aero_callback import AeroCallback
+    from avc_mj.mj.build import build_wing
+    from avc_mj.mj.callbacks import installed
+    from avc_mj.mj.integrator import spectral_radius, spectral_timestep
+
+    wing = load_wing(WING)
+    wm = build_wing(wing, 32)
+    d = mujoco.MjData(wm.model)
+    mujoco.mj_forward(wm.model, d)
+    with installed(AeroCallback(wm, wing.aero)):
+        dt, limit = spectral_timestep(
+            wm.model, d, periods_s=(0.005, 0.002), omega_retained_rad_s=99.6
+        )
+        assert spectral_radius(wm.model, d, dt) <= 1.0 + 1e-9
+        assert spectral_radius(wm.model, d, 1.05 * limit) > 1.0
+    assert dt == pytest.approx(1e-3, rel=1e-12) and limit > 4 * wm.model.opt.timestep
+    peaks = {}
+    for tag, extra in (("ref", "timestep_s = 0.0002"), ("spectral", 'step_rule = "spectral"')):
+        text = _scenario(tmp_path, 12.0, 2.0, GUST).read_text()
+        text = text.replace("segments = 8", f"segments = 32\n{extra}")
+        p = tmp_path / f"{tag}.toml"
+        p.write_text(text)
+        res = run_scenario(load_scenario(p), tmp_path / tag, rerun=False, progress=False)
+        rec = res.records[0]
+        peaks[tag] = [abs(rec.signal(k)).max() for k in ("tip_w_m", "tip_theta_rad")]
+        step = rec.meta["timestep_s"]
+        assert step == pytest.approx(2e-4) if tag == "ref" else 5e-4 < step <= 0.8 * limit
+    np.testing.assert_allclose(peaks["spectral"], peaks["ref"], rtol=2e-3)

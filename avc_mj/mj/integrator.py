@@ -271,3 +271,74 @@ def mode_damping(
         k = int(np.argmin(np.abs(np.abs(s) - w)))
         out.append(-s[k].real / abs(s[k]))
     return np.array(out)
+
+
+#: Steps per period of the fastest mode the design model keeps: the accuracy cap of
+#: :func:`spectral_timestep` (numerical: Euler's phase error per step is O((ω dt)²)).
+STEPS_PER_RETAINED_PERIOD = 20
+
+#: Finite-difference step of ``mjd_transitionFD`` in :func:`spectral_radius` (numerical).
+_FD_EPS = 1e-6
+
+
+def spectral_radius(model: mujoco.MjModel, data: mujoco.MjData, dt_s: float) -> float:
+    """Spectral radius of MuJoCo's one-step map at ``data`` with the step ``dt_s``.
+
+    ``mjd_transitionFD`` runs the whole pipeline, so an installed aerodynamic callback (and
+    the implicit treatment of the joint damping) is part of the map.
+    """
+    nx = 2 * model.nv + model.na
+    A = np.zeros((nx, nx))
+    with temporary_options(model, dt_s):
+        mujoco.mjd_transitionFD(model, data, _FD_EPS, True, A, None, None, None)
+    return float(np.max(np.abs(np.linalg.eigvals(A))))
+
+
+def spectral_timestep(
+    model: mujoco.MjModel,
+    data: mujoco.MjData,
+    *,
+    periods_s: tuple[float, ...] = (),
+    omega_retained_rad_s: float | None = None,
+    cap_s: float = np.inf,
+    safety: float = DEFAULT_SAFETY,
+) -> tuple[float, float]:
+    """A time step from the step's own stability, with an accuracy cap.
+
+    The largest step whose one-step map (with whatever callback is installed, e.g. the
+    aerodynamics at the run's speed) has spectral radius <= 1 is found by a geometric scan
+    upward from the bare chain's 2/ω_max limit and refined by ``brentq``; ``safety`` of it is
+    capped by :data:`STEPS_PER_RETAINED_PERIOD` steps per period of ``omega_retained_rad_s``
+    and by ``cap_s`` (e.g. the lag states' rate limit), then shortened to divide every
+    period in ``periods_s`` (control and sample periods) a whole number of times.
+
+    Returns
+    -------
+    (dt_s, stability_limit_s)
+    """
+    h0 = stability_limit_s(model, mujoco.mjtIntegrator(model.opt.integrator).name.lower()[6:])
+    tol = 1e-9
+
+    def excess(h: float) -> float:
+        return spectral_radius(model, data, h) - 1.0 - tol
+
+    grid = h0 * np.geomspace(1.0, 16.0, 25)
+    limit = float(grid[-1])
+    for lo, hi in zip(grid[:-1], grid[1:], strict=True):
+        if excess(hi) > 0.0:
+            limit = (
+                float(scipy.optimize.brentq(excess, lo, hi, xtol=1e-3 * lo))
+                if excess(lo) <= 0.0
+                else float(lo)
+            )
+            break
+    dt = safety * limit
+    if omega_retained_rad_s:
+        dt = min(dt, 2.0 * math.pi / (omega_retained_rad_s * STEPS_PER_RETAINED_PERIOD))
+    dt = min(dt, cap_s)
+    if periods_s:
+        ns = [round(p * 1e9) for p in periods_s if p and p > 0.0]
+        if ns:
+            common = math.gcd(*ns) * 1e-9  # every period is a whole multiple of this
+            dt = common / math.ceil(common / dt - 1e-9)
+    return float(dt), limit

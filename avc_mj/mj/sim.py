@@ -254,7 +254,9 @@ def simulate(
             if cb is not None and hasattr(cb, "start_at_rest"):
                 cb.start_at_rest(d)  # unsteady: lag states at their steady values (trim)
                 mujoco.mj_forward(m, d)
-            for step in range(n_steps + 1):
+            step = 0
+            next_report = report_every
+            while True:
                 t = d.time
                 if tip_load is not None:
                     d.ctrl[wm.tip_force_actuator_id] = tip_load.force_n_at(t)
@@ -269,10 +271,20 @@ def simulate(
                     frame(t)
                 if step == n_steps:
                     break
-                mujoco.mj_step(m, d)
-                _check(wm, d, warn0, options.max_hinge_angle_rad, t + dt)
-                if progress is not None and step % report_every == 0:
+                # step in one chunk to the next event (sample, frame, control call, end): the
+                # same arithmetic as one step at a time, with the checks once per chunk
+                chunk = min(n_steps - step, every - step % every, frame_every - step % frame_every)
+                if tip_load is not None:
+                    chunk = 1  # the load history is sampled every step
+                if controller is not None:
+                    to_call = math.ceil((next_control - 1e-9 * dt - t) / dt)
+                    chunk = min(chunk, max(1, to_call))
+                mujoco.mj_step(m, d, chunk)
+                step += chunk
+                _check(wm, d, warn0, options.max_hinge_angle_rad, t + chunk * dt)
+                if progress is not None and step >= next_report:
                     progress(step / n_steps)
+                    next_report += report_every
         record.set_status("completed")
     except SimulationDiverged as exc:
         record.set_status("diverged", str(exc))

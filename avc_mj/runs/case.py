@@ -9,11 +9,13 @@ around it, so a case gives the same numbers in any process.
 
 from __future__ import annotations
 
+import contextlib
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
+import mujoco
 import numpy as np
 
 from avc_mj.analysis.metrics import dominant_mode, response_metrics, voltage_metrics
@@ -23,9 +25,11 @@ from avc_mj.core.record import Record
 from avc_mj.core.watch import WatchLimits
 from avc_mj.mj.aero_callback import AeroCallback
 from avc_mj.mj.build import build_wing
+from avc_mj.mj.callbacks import installed
+from avc_mj.mj.integrator import spectral_timestep
 from avc_mj.mj.sim import SimOptions, simulate
 from avc_mj.mj.trim import static_equilibrium
-from avc_mj.mj.unsteady import add_lag_states, deformed_equilibrium
+from avc_mj.mj.unsteady import add_lag_states, deformed_equilibrium, lag_timestep_limit_s
 from avc_mj.mj.unsteady_callback import make_callback
 from avc_mj.modal.aero import aeroelastic_state_space
 from avc_mj.modal.model import ModalModel
@@ -110,6 +114,16 @@ def run_case(
         file=str(scenario.source),
         field=f"variants[{variant.name}]",
     )
+    qpos0 = None
+    if aero is not None and scenario.start_from_trim:
+        cb = AeroCallback(wm, aero)
+        if np.any(cb.coef[[0, 5, 10]] != 0.0):  # a steady load: start at trim
+            if aero.unsteady:  # the equilibrium of the callback the run flies with
+                qpos0, _ = deformed_equilibrium(make_callback(wm, aero))
+            else:
+                qpos0 = static_equilibrium(cb)
+    if scenario.step_rule == "spectral":
+        _spectral_step(wm, aero, design, variant, scenario, qpos0)
     _check_excitation(scenario, gust, wm.model.opt.timestep)
     t_free = _free_decay_start(scenario, gust)
     check_plant = plant
@@ -125,14 +139,6 @@ def run_case(
         frame_period_s=scenario.frame_period_s,
         watch=watch,
     )
-    qpos0 = None
-    if aero is not None and scenario.start_from_trim:
-        cb = AeroCallback(wm, aero)
-        if np.any(cb.coef[[0, 5, 10]] != 0.0):  # a steady load: start at trim
-            if aero.unsteady:  # the equilibrium of the callback the run flies with
-                qpos0, _ = deformed_equilibrium(make_callback(wm, aero))
-            else:
-                qpos0 = static_equilibrium(cb)
     rec = simulate(
         wm,
         options,
@@ -349,3 +355,34 @@ def watch_limits(
         start_s=start,
     )
     return limits, warnings
+
+
+def _spectral_step(wm, aero, design, variant, scenario, qpos0) -> None:
+    """Set the model's step by :func:`avc_mj.mj.integrator.spectral_timestep` at the run's
+    start state, with the aerodynamics at the run's speed installed."""
+    m = wm.model
+    d = mujoco.MjData(m)
+    if qpos0 is not None:
+        d.qpos[:] = qpos0
+    periods = [scenario.sample_period_s or 0.0]
+    if variant.controller.kind != "none":
+        periods.append(variant.controller.period_s)
+    cap = np.inf
+    cb = None
+    if aero is not None:
+        cb = make_callback(wm, aero)
+        if aero.unsteady:
+            cap = lag_timestep_limit_s(wm, aero)
+    ctx = installed(cb) if cb is not None else contextlib.nullcontext()
+    with ctx:
+        mujoco.mj_forward(m, d)
+        if cb is not None and hasattr(cb, "start_at_rest"):
+            cb.start_at_rest(d)
+        dt, _ = spectral_timestep(
+            m,
+            d,
+            periods_s=tuple(p for p in periods if p > 0.0),
+            omega_retained_rad_s=max(mode.omega_rad_s for mode in design.modes),
+            cap_s=cap,
+        )
+    m.opt.timestep = dt

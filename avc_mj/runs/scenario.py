@@ -57,6 +57,10 @@ class Variant:
     controller: ControllerSettings
 
 
+#: How a run chooses its time step (``[model] step_rule``).
+STEP_RULES = ("chain", "spectral")
+
+
 @dataclass(frozen=True)
 class WatchSettings:
     """``[model]`` limits of a run's model (docs/scenario_file.md, "When a run stops"): tip
@@ -99,6 +103,10 @@ class Scenario:
     #: signals (what the controller saw is not changed), for identification studies.
     sensor_noise_snr_db: float | None = None
     watch: WatchSettings = field(default_factory=lambda: WatchSettings())
+    #: ``"chain"``: the step from the bare chain's highest frequency (the wing file's rule);
+    #: ``"spectral"``: from the stability of the step's own map with the aerodynamics at the
+    #: run's speed, with an accuracy cap, dividing the control and sample periods.
+    step_rule: str = "chain"
     #: The wing file's parsed content and the texts of both files, read once at load time:
     #: every variant and case is built from these, so editing a file during a run changes
     #: nothing, and a run folder can embed exactly what ran.
@@ -157,6 +165,9 @@ def load_scenario(path: str | Path) -> Scenario:
         else None
     )
     timestep = mt.get_float("timestep_s", None, min=0.0, min_exclusive=True, allow_none=True)
+    step_rule = mt.get_str("step_rule", "chain", choices=STEP_RULES)
+    if step_rule == "spectral" and timestep is not None:
+        raise mt.error("step_rule", step_rule, "'chain' when timestep_s is given")
     watch = WatchSettings(
         max_tip_deflection_span_fraction=mt.get_float(
             "max_tip_deflection_span_fraction", 0.5, min=0.0, min_exclusive=True, max=10.0
@@ -242,6 +253,7 @@ def load_scenario(path: str | Path) -> Scenario:
         plots=plots,
         sensor_noise_snr_db=noise_db,
         watch=watch,
+        step_rule=step_rule,
         variants=variants,
         wing_data=wing_data,
         scenario_text=scenario_text,
