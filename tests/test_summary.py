@@ -84,3 +84,22 @@ def test_recorded_sensor_noise_has_the_asked_snr_and_leaves_the_loop_alone(tmp_p
     np.testing.assert_array_equal(a["pd/voltage_v"], b["pd/voltage_v"])
     summary = json.loads((noisy.out_dir / "summary.json").read_text())
     assert summary["recorded_sensor_noise_snr_db"] == 20.0
+
+
+def test_a_scenario_flies_on_the_modal_model_too(tmp_path) -> None:
+    """``avc-mj run --model modal``: the same scenario on the design model's state space
+    (2 + 2 modes, exact ZOH): the tip deflection peak within 3 % of MuJoCo's (its 2 + 2
+    modes are 1.3 % stiff in bending, docs: `avc-mj modes`), the twist within 5 %."""
+    import numpy as np
+
+    path = _one_variant(tmp_path, duration=1.5)
+    peaks = {}
+    for model in ("mujoco", "modal"):
+        res = run_scenario(
+            load_scenario(path), tmp_path / model, rerun=False, progress=False, model=model
+        )
+        rec = res.records[1]  # the piezo-damping variant (a closed loop)
+        assert rec.status == "completed"
+        peaks[model] = [np.abs(rec.signal(k)).max() for k in ("tip_w_m", "tip_theta_rad")]
+    assert peaks["modal"][0] == pytest.approx(peaks["mujoco"][0], rel=0.03)
+    assert peaks["modal"][1] == pytest.approx(peaks["mujoco"][1], rel=0.05)

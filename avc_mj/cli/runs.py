@@ -39,6 +39,7 @@ def cmd_run(args: argparse.Namespace) -> int:
             progress=not args.quiet,
             overwrite=getattr(args, "overwrite", False),
             notify=lambda msg: print(f"avc-mj: warning: {msg}", file=sys.stderr),
+            model=getattr(args, "model", "mujoco"),
         )
     print(format_table(result.summary))
     if result.out_dir != out:
@@ -129,6 +130,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--no-rerun", action="store_true", help="do not write recording.rrd")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--overwrite", action="store_true", help="replace a non-empty --out folder")
+    p.add_argument(
+        "--model",
+        choices=("mujoco", "modal"),
+        default="mujoco",
+        help="fly the variants in MuJoCo (default) or on the design model (fast what-ifs)",
+    )
     p.set_defaults(func=cmd_run)
 
     p = sub.add_parser("list", help="list the shipped scenarios")

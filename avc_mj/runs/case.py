@@ -31,10 +31,14 @@ from avc_mj.mj.sim import SimOptions, simulate
 from avc_mj.mj.trim import static_equilibrium
 from avc_mj.mj.unsteady import add_lag_states, deformed_equilibrium, lag_timestep_limit_s
 from avc_mj.mj.unsteady_callback import make_callback
-from avc_mj.modal.aero import aeroelastic_state_space
+from avc_mj.modal.aero import aeroelastic_state_space, trim_deflection
 from avc_mj.modal.model import ModalModel
+from avc_mj.modal.sim import simulate_state_space
 from avc_mj.runs.control_setup import linear_eigenvalues, make_controller
 from avc_mj.runs.scenario import Scenario, Variant, build_gust
+
+#: The models a case can be flown on.
+CASE_MODELS = ("mujoco", "modal")
 
 
 @dataclass(frozen=True)
@@ -54,8 +58,13 @@ class Case:
     scenario: Scenario
     variant: str
     seed: int
+    #: ``"mujoco"`` (the hinge chain) or ``"modal"`` (the design model's own state space,
+    #: exact zero-order-hold stepping: a fast what-if, linear about the undeformed wing).
+    model: str = "mujoco"
 
     def __post_init__(self) -> None:
+        if self.model not in CASE_MODELS:
+            raise ArgumentError("model", self.model, f"one of {CASE_MODELS}")
         names = [v.name for v in self.scenario.variants]
         if self.variant not in names:
             raise ArgumentError("variant", self.variant, f"one of {names}")
@@ -96,6 +105,8 @@ def run_case(
         is unstable at the run's speed); the warnings are also in the metrics.
     """
     scenario, variant = case.scenario, case.spec
+    if case.model == "modal":
+        return _run_modal_case(case, notify)
     gust = build_gust(scenario, case.seed)
     wing = scenario.wing_for(variant)
     wm = build_wing(wing)
@@ -386,3 +397,60 @@ def _spectral_step(wm, aero, design, variant, scenario, qpos0) -> None:
             cap_s=cap,
         )
     m.opt.timestep = dt
+
+
+def _run_modal_case(case: Case, notify: Callable[[str], None] | None) -> CaseResult:
+    """The case on its design model's state space (``aeroelastic_state_space`` with the
+    gust input at the run's speed), stepped exactly with a zero-order hold at the control
+    period (or the sample period), starting from the linear trim."""
+    scenario, variant = case.scenario, case.spec
+    gust = build_gust(scenario, case.seed)
+    wing = scenario.wing_for(variant)
+    design = ModalModel(wing, scenario.design_bending_modes, scenario.design_torsion_modes)
+    aero = wing.aero if scenario.aero else None
+    plant = aeroelastic_state_space(design, aero, scenario.spanwise) if aero else None
+    if plant is None:
+        plant = design.state_space()
+    controller = make_controller(
+        variant.controller, design, plant, file=str(scenario.source),
+        field=f"variants[{variant.name}]",
+    )  # fmt: skip
+    dt = variant.controller.period_s if controller is not None else None
+    dt = dt or scenario.sample_period_s or MODAL_CASE_STEP_S
+    x0 = None
+    if aero is not None and scenario.start_from_trim:
+        q = trim_deflection(design, aero)
+        if np.any(q != 0.0):
+            if plant.nstates != 2 * design.n:
+                raise ArgumentError(
+                    "model", "modal", "a quasi-steady wing when the run starts from a trim"
+                )
+            x0 = np.concatenate([q, np.zeros(design.n)])
+    t_free = _free_decay_start(scenario, gust)
+    _, warnings = watch_limits(scenario, wing.span_m, plant, t_free)
+    for w in warnings:
+        if notify is not None:
+            notify(f"variant '{variant.name}': {w}")
+    rec = simulate_state_space(
+        plant, scenario.duration_s, dt, name=variant.name, controller=controller, gust=gust,
+        tip_load=scenario.load, x0=x0, v_max_v=design.v_max_v,
+    )  # fmt: skip
+    rec.meta.update(
+        controller=variant.controller.kind,
+        clipped_calls=getattr(getattr(controller, "last_clip", None), "clipped_calls", 0),
+        v_max_v=float(np.max(design.v_max_v)) if design.n_patches else 0.0,
+        model="modal",
+    )
+    metrics = variant_metrics(rec, design, scenario, t_free)
+    metrics["warnings"] = warnings
+    metrics["model"] = "modal"
+    metrics["linear_eigenvalues"] = {
+        k: [eigenvalue_entry(z) for z in v]
+        for k, v in linear_eigenvalues(controller, plant).items()
+    }
+    return CaseResult(case, rec, metrics)
+
+
+#: Step of a modal case without a controller or a sample period (exact ZOH stepping: the
+#: hold of the inputs is the only approximation).
+MODAL_CASE_STEP_S = 0.005

@@ -82,6 +82,7 @@ def run_scenario(
     progress: bool = True,
     overwrite: bool = False,
     notify: Callable[[str], None] | None = None,
+    model: str = "mujoco",
 ) -> RunResult:
     """Run every variant (one :func:`~avc_mj.runs.case.run_case` each), then write the
     outputs (also after a divergence or Ctrl-C) as one folder.
@@ -96,7 +97,7 @@ def run_scenario(
     metrics: dict[str, Any] = {}
     try:
         for variant in scenario.variants:
-            case = Case(scenario, variant.name, seed)
+            case = Case(scenario, variant.name, seed, model=model)
             done = run_case(case, progress=_Progress(variant.name, progress), notify=notify)
             result.records.append(done.record)
             metrics[variant.name] = done.metrics
