@@ -15,7 +15,12 @@ from typing import Any
 from avc_mj.config.tomlcheck import Table, parse_toml, read_text
 from avc_mj.config.wing import WingConfig, merge_tables, wing_from_dict
 from avc_mj.core.errors import ConfigError
-from avc_mj.physics.gusts import SpanwiseDistribution, TipForceHistory, gust_from_dict
+from avc_mj.physics.gusts import (
+    SPANWISE_KINDS,
+    SpanwiseDistribution,
+    TipForceHistory,
+    gust_from_dict,
+)
 from avc_mj.runs.run_folder import check_safe_name
 
 CONTROLLER_KINDS = ("none", "piezo_damping", "rate_feedback", "ppf", "lqr", "lqr+piezo_damping")
@@ -186,7 +191,7 @@ def load_scenario(path: str | Path) -> Scenario:
         if not aero:
             raise ConfigError(str(path), "gust", gt.data, "a gust needs [flight] aero = true")
         gust = dict(gt.data)
-        spanwise = SpanwiseDistribution(gust.get("spanwise", "uniform"))
+        spanwise = SpanwiseDistribution(gt.get_str("spanwise", "uniform", choices=SPANWISE_KINDS))
         # validate now (the Dryden record is built per run with the run's seed)
         _build_gust(gust, str(path), flight_speed, seed, duration)
         gt._known.update(gt.data)
