@@ -62,6 +62,7 @@ from avc_mj.analysis.stability_systems import (
     mujoco_eigs,
     real_root_indicator,
 )
+from avc_mj.config.aero import MAX_SPEED_M_S
 from avc_mj.config.wing import WingConfig
 from avc_mj.core.errors import ArgumentError, AvcMjError, ConfigError
 
@@ -550,12 +551,14 @@ def plot_stability(*args, **kwargs):
 
 def parse_speeds(text: str) -> np.ndarray:
     """``"A:B:STEP"`` → speeds A, A + STEP, ... up to B (inclusive within STEP/1000), m/s."""
-    allowed = "A:B:STEP in m/s with 0 <= A < B, STEP > 0 and at most 10000 points"
+    allowed = (
+        f"A:B:STEP in m/s with 0 <= A < B <= {MAX_SPEED_M_S:g}, STEP > 0 and at most 10000 points"
+    )
     try:
         a, b, step = (float(x) for x in text.split(":"))
     except ValueError:
         raise ArgumentError("--speeds", text, allowed) from None
-    if not (all(map(math.isfinite, (a, b, step))) and 0.0 <= a < b and step > 0.0):
+    if not (all(map(math.isfinite, (a, b, step))) and 0.0 <= a < b <= MAX_SPEED_M_S and step > 0.0):
         raise ArgumentError("--speeds", text, allowed)
     n = math.floor((b - a) / step + 1e-3) + 1
     if not 2 <= n <= 10000:

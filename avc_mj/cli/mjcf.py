@@ -6,6 +6,7 @@ import argparse
 import sys
 
 from avc_mj.config.wing import load_wing
+from avc_mj.core.errors import ArgumentError
 from avc_mj.mj.build import regenerate_shipped, write_mjcf
 
 
@@ -17,7 +18,13 @@ def cmd_mjcf(args: argparse.Namespace) -> int:
     if not args.wing or not args.output:
         print("avc-mj mjcf: give WING.toml and -o FILE.xml, or --all", file=sys.stderr)
         return 2
-    path = write_mjcf(load_wing(args.wing), args.output, segments=args.segments)
+    wing = load_wing(args.wing)
+    try:
+        path = write_mjcf(wing, args.output, segments=args.segments)
+    except OSError as exc:
+        raise ArgumentError(
+            "--output", args.output, f"a file that can be written ({exc.strerror or exc})"
+        ) from None
     print(f"wrote {path}")
     return 0
 

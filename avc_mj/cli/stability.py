@@ -13,7 +13,7 @@ import math
 import sys
 
 from avc_mj.analysis import stability as st
-from avc_mj.config.aero import ISA_G0_M_S2, THEORIES, isa_density
+from avc_mj.config.aero import ISA_G0_M_S2, MAX_RHO_KG_M3, THEORIES, isa_density
 from avc_mj.config.wing import WingConfig, load_wing
 from avc_mj.core.errors import ArgumentError
 
@@ -81,8 +81,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def _density(args: argparse.Namespace) -> float | None:
     if args.altitude_m is not None:
         return isa_density(args.altitude_m)
-    if args.rho is not None and not (args.rho > 0.0 and math.isfinite(args.rho)):
-        raise ArgumentError("--rho", args.rho, "a density > 0, kg/m^3")
+    if args.rho is not None and not (0.0 < args.rho <= MAX_RHO_KG_M3):
+        raise ArgumentError("--rho", args.rho, f"a density in (0, {MAX_RHO_KG_M3:g}], kg/m^3")
     return args.rho
 
 

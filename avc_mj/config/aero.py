@@ -176,6 +176,13 @@ class AeroParams:
         return self.theory == "unsteady"
 
 
+#: Largest flight speed of a file or a flag, m/s: about Mach 3, far beyond what the
+#: incompressible strip theory describes (a bound against overflow, not a validity limit).
+MAX_SPEED_M_S = 1000.0
+#: Largest air density, kg/m^3 (water is 1000: a bound against overflow).
+MAX_RHO_KG_M3 = 1000.0
+
+
 def read_aero_table(t: Table, span_m: float) -> AeroParams:
     """Validate ``[aero]`` (fixed keys: rho_kg_m3, speed_m_s, lift_slope_per_rad,
     aero_center_chord) and build the strip-theory parameters.
@@ -184,8 +191,8 @@ def read_aero_table(t: Table, span_m: float) -> AeroParams:
     wing's structure, is accepted too).
     """
     span_m = float(getattr(span_m, "span_m", span_m))
-    rho = t.get_positive("rho_kg_m3")
-    speed = t.get_float("speed_m_s", min=0.0)
+    rho = t.get_float("rho_kg_m3", min=0.0, min_exclusive=True, max=MAX_RHO_KG_M3)
+    speed = t.get_float("speed_m_s", min=0.0, max=MAX_SPEED_M_S)
     slope = t.get_positive("lift_slope_per_rad")
     ac = t.get_float("aero_center_chord", 0.25, min=0.0, max=1.0)
     incidence = math.radians(t.get_float("root_incidence_deg", 0.0, min=-90.0, max=90.0))

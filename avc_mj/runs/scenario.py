@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from avc_mj.config.aero import MAX_SPEED_M_S
 from avc_mj.config.tomlcheck import Table, parse_toml, read_text
 from avc_mj.config.wing import WingConfig, merge_tables, wing_from_dict
 from avc_mj.core.errors import ConfigError
@@ -173,7 +174,7 @@ def load_scenario(path: str | Path) -> Scenario:
     mt.finish()
     ft = top.get_table("flight") or Table({}, str(path), "flight")
     aero = ft.get_bool("aero", False)
-    speed = ft.get_float("speed_m_s", None, min=0.0, allow_none=True)
+    speed = ft.get_float("speed_m_s", None, min=0.0, max=MAX_SPEED_M_S, allow_none=True)
     from_trim = ft.get_bool("start_from_trim", True)
     ft.finish()
     wing_text = read_text(wing_path)
