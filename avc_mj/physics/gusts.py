@@ -22,6 +22,7 @@ import scipy.linalg
 import scipy.signal
 from numpy.typing import ArrayLike, NDArray
 
+from avc_mj.config.aero import MAX_SPEED_M_S
 from avc_mj.config.tomlcheck import Table
 from avc_mj.core.errors import ArgumentError, ConfigError
 
@@ -292,6 +293,13 @@ class Step(_FrozenField):
         return np.where(xi_m >= 0.0, float(self.amplitude_m_s), 0.0)
 
 
+#: Bounds of a Dryden record: intensity (severe turbulence is ~7 m/s), scale length
+#: (MIL-F-8785C: about 10 ft near the ground to 1750 ft and above) and record length.
+DRYDEN_MAX_SIGMA_M_S = 100.0
+DRYDEN_SCALE_LENGTH_RANGE_M = (1.0, 1.0e5)
+DRYDEN_MAX_SAMPLES = 10_000_000
+
+
 @dataclass(frozen=True)
 class DrydenVertical(_FrozenField):
     """Dryden vertical turbulence (MIL-F-8785C), a seeded record in time at speed V.
@@ -327,6 +335,25 @@ class DrydenVertical(_FrozenField):
             raise ConfigError(_GUST_FILE, "seed", self.seed, "an integer >= 0")
         if self.seed < 0:
             raise ConfigError(_GUST_FILE, "seed", self.seed, "an integer >= 0")
+        if self.sigma_m_s > DRYDEN_MAX_SIGMA_M_S:
+            raise ConfigError(
+                _GUST_FILE, "sigma_m_s", self.sigma_m_s, f"<= {DRYDEN_MAX_SIGMA_M_S:g} m/s"
+            )
+        lo, hi = DRYDEN_SCALE_LENGTH_RANGE_M
+        if not lo <= self.scale_length_m <= hi:
+            raise ConfigError(
+                _GUST_FILE, "scale_length_m", self.scale_length_m, f"in [{lo:g}, {hi:g}] m"
+            )
+        if self.speed_m_s > MAX_SPEED_M_S:
+            raise ConfigError(_GUST_FILE, "speed_m_s", self.speed_m_s, f"<= {MAX_SPEED_M_S:g}")
+        if self.duration_s / self.dt_s > DRYDEN_MAX_SAMPLES:
+            raise ConfigError(
+                _GUST_FILE,
+                "dt_s",
+                self.dt_s,
+                f"a step giving at most {DRYDEN_MAX_SAMPLES} samples over duration_s = "
+                f"{self.duration_s:g} s",
+            )
         object.__setattr__(self, "spanwise", _spanwise(self.spanwise))
         n_samples = int(round(self.duration_s / self.dt_s)) + 1
         times = self.dt_s * np.arange(n_samples)
