@@ -24,6 +24,11 @@ from avc_mj.physics.gusts import (
 )
 from avc_mj.runs.run_folder import check_safe_name
 
+#: Upper bounds of controller gains (against overflow in the design; far above useful values):
+#: the piezo-damping gain psi and the PPF filter damping ratio.
+MAX_PSI = 1.0e6
+MAX_ZETA_F = 100.0
+
 CONTROLLER_KINDS = ("none", "piezo_damping", "rate_feedback", "ppf", "lqr", "lqr+piezo_damping")
 
 
@@ -285,7 +290,7 @@ def _read_variant(t: Table) -> Variant:
     rtol = None
     lqr = ppf = None
     if "piezo_damping" in kind:
-        psi = t.get_float("psi", min=0.0, min_exclusive=True)
+        psi = t.get_float("psi", min=0.0, min_exclusive=True, max=MAX_PSI)
         rtol = t.get_float("pinv_rtol", None, min=0.0, max=1.0, max_exclusive=True, allow_none=True)
     rate_gain = 0.0
     if kind == "rate_feedback":
@@ -320,7 +325,7 @@ def _read_variant(t: Table) -> Variant:
         ppf = PPFSettings(
             tuple(int(m) for m in modes),
             tuple(gains),
-            pt.get_float("zeta_f", 0.3, min=0.0, min_exclusive=True),
+            pt.get_float("zeta_f", 0.3, min=0.0, min_exclusive=True, max=MAX_ZETA_F),
         )
         pt.finish()
     t.finish()
