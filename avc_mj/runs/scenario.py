@@ -12,11 +12,22 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from avc_mj.config.aero import MAX_SPEED_M_S
 from avc_mj.config.tomlcheck import Table, parse_toml, read_text
 from avc_mj.config.wing import WingConfig, merge_tables, wing_from_dict
 from avc_mj.core.errors import ConfigError
-from avc_mj.physics.gusts import SpanwiseDistribution, TipForceHistory, gust_from_dict
+from avc_mj.physics.gusts import (
+    SPANWISE_KINDS,
+    SpanwiseDistribution,
+    TipForceHistory,
+    gust_from_dict,
+)
 from avc_mj.runs.run_folder import check_safe_name
+
+#: Upper bounds of controller gains (against overflow in the design; far above useful values):
+#: the piezo-damping gain psi and the PPF filter damping ratio.
+MAX_PSI = 1.0e6
+MAX_ZETA_F = 100.0
 
 CONTROLLER_KINDS = ("none", "piezo_damping", "rate_feedback", "ppf", "lqr", "lqr+piezo_damping")
 
@@ -179,7 +190,7 @@ def load_scenario(path: str | Path) -> Scenario:
     mt.finish()
     ft = top.get_table("flight") or Table({}, str(path), "flight")
     aero = ft.get_bool("aero", False)
-    speed = ft.get_float("speed_m_s", None, min=0.0, allow_none=True)
+    speed = ft.get_float("speed_m_s", None, min=0.0, max=MAX_SPEED_M_S, allow_none=True)
     from_trim = ft.get_bool("start_from_trim", True)
     ft.finish()
     wing_text = read_text(wing_path)
@@ -197,7 +208,7 @@ def load_scenario(path: str | Path) -> Scenario:
         if not aero:
             raise ConfigError(str(path), "gust", gt.data, "a gust needs [flight] aero = true")
         gust = dict(gt.data)
-        spanwise = SpanwiseDistribution(gust.get("spanwise", "uniform"))
+        spanwise = SpanwiseDistribution(gt.get_str("spanwise", "uniform", choices=SPANWISE_KINDS))
         # validate now (the Dryden record is built per run with the run's seed)
         _build_gust(gust, str(path), flight_speed, seed, duration)
         gt._known.update(gt.data)
@@ -291,7 +302,7 @@ def _read_variant(t: Table) -> Variant:
     rtol = None
     lqr = ppf = None
     if "piezo_damping" in kind:
-        psi = t.get_float("psi", min=0.0, min_exclusive=True)
+        psi = t.get_float("psi", min=0.0, min_exclusive=True, max=MAX_PSI)
         rtol = t.get_float("pinv_rtol", None, min=0.0, max=1.0, max_exclusive=True, allow_none=True)
     rate_gain = 0.0
     if kind == "rate_feedback":
@@ -326,7 +337,7 @@ def _read_variant(t: Table) -> Variant:
         ppf = PPFSettings(
             tuple(int(m) for m in modes),
             tuple(gains),
-            pt.get_float("zeta_f", 0.3, min=0.0, min_exclusive=True),
+            pt.get_float("zeta_f", 0.3, min=0.0, min_exclusive=True, max=MAX_ZETA_F),
         )
         pt.finish()
     t.finish()
