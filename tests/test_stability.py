@@ -261,7 +261,7 @@ def test_default_sweep() -> None:
         (lambda: st.parse_speeds("0:1:5"), ArgumentError),
         (lambda: st.check_speeds([3.0, 2.0]), ArgumentError),
         (lambda: st.make_system(load_wing(GOLAND), "finite_elements"), ArgumentError),
-        (lambda: st.ModalSystem(load_wing(GOLAND), n_bending=0), ArgumentError),
+        (lambda: st.ModalSystem(load_wing(GOLAND), bending_modes=0), ArgumentError),
         (lambda: st.modal_eigs(load_wing(WINGS / "thesis_beam.toml"), 10.0), ConfigError),
         (lambda: st.make_system(load_wing(GOLAND), "mujoco", method="pk"), ArgumentError),
         (lambda: st.make_system(load_wing(GOLAND), theory="potential"), ArgumentError),
@@ -279,7 +279,7 @@ def test_goland_unsteady_both_models_and_pk(capsys) -> None:
     within 0.3 %, divergence unchanged at 252.28 m/s (a static result)."""
     speeds = [120.0, 140.0, 240.0, 260.0]
     for model in ("modal", "mujoco"):
-        options = {"n_bending": 4, "n_torsion": 4} if model == "modal" else {}
+        options = {"bending_modes": 4, "torsion_modes": 4} if model == "modal" else {}
         res = st.analyze(load_wing(GOLAND), speeds, model, 1e-3, theory="unsteady", **options)
         print(
             f"{model}: flutter {res.flutter.speed_m_s:.3f} m/s at {res.flutter.omega_rad_s:.3f}"

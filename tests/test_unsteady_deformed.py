@@ -93,7 +93,7 @@ def test_small_preload_gives_the_unloaded_flutter_speed_and_linear_modal_tip() -
     assert loaded.flutter.speed_m_s == pytest.approx(plain.speed_m_s, abs=5e-3)
     assert loaded.flutter.tip_displacement_m > 0.0
     modal = st.analyze(
-        wing, speeds, "modal", 1e-3, n_bending=4, n_torsion=4, preload=st.Preload(0.01)
+        wing, speeds, "modal", 1e-3, bending_modes=4, torsion_modes=4, preload=st.Preload(0.01)
     )
     tip_mj = loaded.flutter.tip_displacement_m
     print(

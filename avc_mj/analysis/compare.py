@@ -291,12 +291,12 @@ def bending_energy_fraction(modal: ModalModel, vector: np.ndarray) -> float:
 
 
 def select_modes(
-    modal: ModalModel, n_bending: int, n_torsion: int, band_factor: float = math.inf
+    modal: ModalModel, compared_bending: int, compared_torsion: int, band_factor: float = math.inf
 ) -> list[int]:
     """0-based indices (ascending ω) of the first bending- and torsion-dominant modes.
 
-    The modes a user cares about: the first ``n_bending`` bending-dominant and
-    ``n_torsion`` torsion-dominant modes, among those at most ``band_factor`` times the
+    The modes a user cares about: the first ``compared_bending`` bending-dominant and
+    ``compared_torsion`` torsion-dominant modes, among those at most ``band_factor`` times the
     higher of the first bending and first torsion frequencies (a flutter or gust analysis
     lives there; far above it a chain of N segments is not meant to resolve the modes).
     """
@@ -311,9 +311,9 @@ def select_modes(
         if m.omega_rad_s > cutoff:
             break
         if bending_energy_fraction(modal, m.vector) >= BENDING_DOMINANT_FRACTION:
-            if len(bend) < n_bending:
+            if len(bend) < compared_bending:
                 bend.append(k)
-        elif len(tors) < n_torsion:
+        elif len(tors) < compared_torsion:
             tors.append(k)
     return sorted(bend + tors)
 

@@ -52,7 +52,7 @@ class PkSystem:
     wing : WingConfig
     params : AeroParams
         Flight condition (the speed is replaced per call).
-    n_bending, n_torsion : int
+    bending_modes, torsion_modes : int
         Assumed modes.
     c_function : {"theodorsen", "jones"}
     continuation : bool
@@ -65,8 +65,8 @@ class PkSystem:
         self,
         wing: WingConfig,
         params: AeroParams,
-        n_bending: int,
-        n_torsion: int,
+        bending_modes: int,
+        torsion_modes: int,
         c_function: str = "theodorsen",
         continuation: bool = False,
     ) -> None:
@@ -80,7 +80,7 @@ class PkSystem:
         self.params = params
         self.c_function = c_function
         self.continuation = continuation
-        self.model = ModalModel(wing, n_bending, n_torsion)
+        self.model = ModalModel(wing, bending_modes, torsion_modes)
         self._memo: dict[float, np.ndarray] = {}
         m, k = self.model.M, self.model.K
         w2 = np.linalg.eigvals(np.linalg.solve(m, k))

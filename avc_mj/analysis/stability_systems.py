@@ -214,8 +214,8 @@ class ModalSystem(_System):
     def __init__(
         self,
         wing: WingConfig,
-        n_bending: int = DEFAULT_BENDING_MODES,
-        n_torsion: int = DEFAULT_TORSION_MODES,
+        bending_modes: int = DEFAULT_BENDING_MODES,
+        torsion_modes: int = DEFAULT_TORSION_MODES,
         theory: str | None = None,
         rho_kg_m3: float | None = None,
         preload: Preload | None = None,
@@ -224,9 +224,9 @@ class ModalSystem(_System):
         if not isinstance(self.preload, Preload):
             raise ArgumentError("preload", preload, "a Preload or None")
         super().__init__(wing, theory, rho_kg_m3, self.preload.root_aoa_rad)
-        _positive_int("n_bending", n_bending)
-        _positive_int("n_torsion", n_torsion)
-        self.model = ModalModel(wing, n_bending, n_torsion)
+        _positive_int("bending_modes", bending_modes)
+        _positive_int("torsion_modes", torsion_modes)
+        self.model = ModalModel(wing, bending_modes, torsion_modes)
 
     def tip_displacement_m(self, speed_m_s: float) -> float | None:
         if not self.preload.active:
@@ -273,16 +273,16 @@ class PkModalSystem(ModalSystem):
     def __init__(
         self,
         wing: WingConfig,
-        n_bending: int = DEFAULT_BENDING_MODES,
-        n_torsion: int = DEFAULT_TORSION_MODES,
+        bending_modes: int = DEFAULT_BENDING_MODES,
+        torsion_modes: int = DEFAULT_TORSION_MODES,
         rho_kg_m3: float | None = None,
         c_function: str = "theodorsen",
         preload: Preload | None = None,
     ) -> None:
         from avc_mj.analysis.pk import PkSystem
 
-        super().__init__(wing, n_bending, n_torsion, "unsteady", rho_kg_m3, preload)
-        self.pk = PkSystem(wing, self.params, n_bending, n_torsion, c_function)
+        super().__init__(wing, bending_modes, torsion_modes, "unsteady", rho_kg_m3, preload)
+        self.pk = PkSystem(wing, self.params, bending_modes, torsion_modes, c_function)
         self.model = self.pk.model
 
     def eigenvalues(self, speed_m_s: float) -> np.ndarray:
@@ -374,8 +374,8 @@ def make_system(
     wing: WingConfig,
     model: str = "modal",
     *,
-    n_bending: int = DEFAULT_BENDING_MODES,
-    n_torsion: int = DEFAULT_TORSION_MODES,
+    bending_modes: int = DEFAULT_BENDING_MODES,
+    torsion_modes: int = DEFAULT_TORSION_MODES,
     segments: int | None = None,
     theory: str | None = None,
     rho_kg_m3: float | None = None,
@@ -393,8 +393,8 @@ def make_system(
         raise ArgumentError("method", method, f"one of {METHODS}")
     if model == "modal":
         if method == "pk":
-            return PkModalSystem(wing, n_bending, n_torsion, rho_kg_m3, c_function, preload)
-        return ModalSystem(wing, n_bending, n_torsion, theory, rho_kg_m3, preload)
+            return PkModalSystem(wing, bending_modes, torsion_modes, rho_kg_m3, c_function, preload)
+        return ModalSystem(wing, bending_modes, torsion_modes, theory, rho_kg_m3, preload)
     if model == "mujoco":
         if method == "pk":
             raise ArgumentError("method", method, "'eig' for the MuJoCo model (p-k is modal)")
@@ -405,11 +405,11 @@ def make_system(
 def modal_eigs(
     wing: WingConfig,
     speed_m_s: float,
-    n_bending: int = DEFAULT_BENDING_MODES,
-    n_torsion: int = DEFAULT_TORSION_MODES,
+    bending_modes: int = DEFAULT_BENDING_MODES,
+    torsion_modes: int = DEFAULT_TORSION_MODES,
 ) -> np.ndarray:
     """Eigenvalues (1/s) of the modal aeroelastic model at ``speed_m_s``."""
-    return ModalSystem(wing, n_bending, n_torsion).eigenvalues(speed_m_s)
+    return ModalSystem(wing, bending_modes, torsion_modes).eigenvalues(speed_m_s)
 
 
 def mujoco_eigs(wing: WingConfig, speed_m_s: float, segments: int | None = None) -> np.ndarray:

@@ -135,8 +135,8 @@ def run_cli(args: argparse.Namespace) -> int:
     )
     options = {
         "modal": {
-            "n_bending": args.bending_modes,
-            "n_torsion": args.torsion_modes,
+            "bending_modes": args.bending_modes,
+            "torsion_modes": args.torsion_modes,
             "method": args.method,
             "c_function": args.c_function,
             "preload": preload,
