@@ -164,3 +164,22 @@ def test_sections_override_and_fill():
     d["structure"]["sections"].append({"start_m": 6.0, "end_m": 10.0})
     with pytest.raises(ConfigError, match="overlap"):
         wing_from_dict(d)
+
+
+def test_d31_out_of_range_blames_d31_not_the_angle(uav_path):
+    """Issue 16 item 10: d31 = 1e300 made the moment per volt infinite, and the error blamed
+    patches.angle_deg at build time; the file check now names d31 and its range."""
+    with pytest.raises(ConfigError) as err:
+        load_wing(uav_path, overrides={"patches": {"d31_m_v": 1e300}})
+    assert err.value.field == "patches.d31_m_v"
+    assert err.value.file == str(uav_path)
+
+
+def test_aileron_effectiveness_error_names_the_wing_file(uav_path):
+    """Issue 16 item 10: effectiveness 2 passed the reader and was refused by AileronParams
+    under the placeholder file name '<aero>'; the reader now bounds it to [0, 1]."""
+    aileron = {"start_m": 12.0, "end_m": 16.0, "effectiveness": 2.0}
+    with pytest.raises(ConfigError) as err:
+        load_wing(uav_path, overrides={"aero": {"aileron": aileron}})
+    assert err.value.file == str(uav_path)
+    assert err.value.field == "aero.aileron.effectiveness"

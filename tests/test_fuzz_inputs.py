@@ -23,8 +23,10 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from avc_mj.cli.main import main
+from avc_mj.config.wing import load_wing
 from avc_mj.core.errors import AvcMjError, ConfigError
 from avc_mj.mj.build import build_wing
+from avc_mj.modal.model import ModalModel
 from avc_mj.runs.case import Case, run_case
 from avc_mj.runs.scenario import load_scenario
 
@@ -283,3 +285,53 @@ def test_cli_errors_are_clean(capsys):
 
 def test_project_error_is_the_only_error_type():
     assert issubclass(ConfigError, AvcMjError)
+
+
+# --- wing files ----------------------------------------------------------------------------
+
+WING_FILES = sorted(WINGS.glob("*.toml"))
+
+
+@settings(
+    max_examples=120,
+    deadline=None,
+    derandomize=DERANDOMIZE,
+    suppress_health_check=[HealthCheck.too_slow],
+)
+@given(
+    file_index=st.integers(min_value=0, max_value=len(WING_FILES) - 1),
+    which=st.integers(min_value=0, max_value=10**6),
+    action=st.sampled_from(["replace", "replace", "delete", "add_unknown"]),
+    value=BAD_VALUES,
+)
+def test_wing_corruptions_name_the_wing_file(file_index, which, action, value):
+    """A corrupted wing file gives a ConfigError naming that file and a field, from reading
+    it or from building its models (issue 16 item 10: no '<aero>' / '<gust>' placeholder,
+    no error blaming another field's range), or a wing whose models build."""
+    with open(WING_FILES[file_index], "rb") as fh:
+        data = tomllib.load(fh)
+    paths = list(_leaf_paths(data))
+    path = paths[which % len(paths)]
+    target = data
+    for k in path[:-1]:
+        target = target[k]
+    if action == "replace":
+        target[path[-1]] = value
+    elif action == "delete":
+        if isinstance(target, list):
+            target.pop(path[-1])
+        else:
+            del target[path[-1]]
+    elif isinstance(target, dict):
+        target[path[-1] + "_x"] = value
+    file = WORK / f"wing_{file_index}.toml"
+    file.write_text(_dump(data), encoding="utf-8")
+    try:
+        wing = load_wing(file)
+        wm = build_wing(wing)
+        ModalModel(wing)
+    except ConfigError as exc:
+        assert exc.file == str(file), exc
+        assert exc.field
+        return
+    assert wm.model.nv > 0

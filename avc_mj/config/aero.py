@@ -211,7 +211,7 @@ def read_aero_table(t: Table, span_m: float) -> AeroParams:
         end = ail_t.get_float("end_m", min=0.0, max=span_m)
         if end <= start:
             raise ail_t.error("end_m", end, f"a station > start_m = {start:g}")
-        eff = ail_t.get_float("effectiveness", min=0.0)
+        eff = ail_t.get_float("effectiveness", min=0.0, max=1.0)
         defl = math.radians(ail_t.get_float("deflection_deg", 0.0, min=-90.0, max=90.0))
         ail_t.finish()
         aileron = AileronParams(start, end, eff, defl)

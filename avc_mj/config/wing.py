@@ -257,6 +257,20 @@ FIELD_RANGES: dict[str, tuple[float, float]] = {
     "torsional_inertia_kg_m": (1e-12, 1e6),
 }
 
+#: Accepted ranges of the patch fields (SI; ``d31_m_v`` by magnitude, either sign). Not
+#: physics: the widest values for which the per-volt moments stay finite and non-zero
+#: (docs/wing_file.md, "Ranges"); real piezoceramics and single crystals have |d31| of
+#: 1e-11 to 2e-9 m/V and moduli of 1e9 to 1e11 Pa.
+PATCH_RANGES: dict[str, tuple[float, float]] = {
+    "length_m": (1e-6, 1e3),
+    "width_m": (1e-6, 1e3),
+    "thickness_m": (1e-7, 1e1),
+    "youngs_modulus_pa": (1e3, 1e13),
+    "shear_modulus_pa": (1e3, 1e13),
+    "d31_m_v": (1e-15, 1e-6),
+    "max_field_v_m": (1e-3, 1e10),
+}
+
 
 def _in_range(t: Table, key: str, default: Any = MISSING) -> float:
     lo, hi = FIELD_RANGES[key]
@@ -405,18 +419,26 @@ def _check_inertia(sec: Section, file: str, where: str) -> None:
         )
 
 
+def _patch_value(t: Table, key: str) -> float:
+    lo, hi = PATCH_RANGES[key]
+    return t.get_float(key, min=lo, max=hi)
+
+
 def _read_patches(t: Table, structure: Structure) -> PatchSet:
     count = t.get_int("count", min=1, max=10000)
-    length = t.get_positive("length_m")
-    width = t.get_positive("width_m")
-    thickness = t.get_positive("thickness_m")
+    length, width, thickness = (_patch_value(t, k) for k in ("length_m", "width_m", "thickness_m"))
     angle = math.radians(t.get_float("angle_deg", min=0.0, max=90.0))
-    ep = t.get_positive("youngs_modulus_pa")
-    gp = t.get_positive("shear_modulus_pa")
+    ep = _patch_value(t, "youngs_modulus_pa")
+    gp = _patch_value(t, "shear_modulus_pa")
     d31 = t.get_float("d31_m_v")
-    if d31 == 0.0:
-        raise t.error("d31_m_v", d31, "a non-zero piezoelectric constant, m/V")
-    max_field = t.get_positive("max_field_v_m")
+    lo, hi = PATCH_RANGES["d31_m_v"]
+    if not lo <= abs(d31) <= hi:
+        raise t.error(
+            "d31_m_v",
+            d31,
+            f"a piezoelectric constant of magnitude {lo:g} to {hi:g} m/V (either sign)",
+        )
+    max_field = _patch_value(t, "max_field_v_m")
     first = t.get_float("first_start_m", 0.0, min=0.0)
     gap = t.get_float("gap_m", None, min=0.0, allow_none=True)
     pitch_default = (width + gap) if gap is not None else None
