@@ -334,12 +334,19 @@
       <joint joint="twist32" coef="1"/>
     </fixed>
     <fixed name="root_moment" springlength="0">
-      <joint joint="flap1" coef="40769.8"/>
-      <joint joint="flap2" coef="-13589.9"/>
+      <joint joint="flap1" coef="50962.2"/>
+      <joint joint="flap2" coef="-33974.8"/>
+      <joint joint="flap3" coef="10192.4"/>
     </fixed>
     <fixed name="root_torque" springlength="0">
-      <joint joint="twist1" coef="38993.9"/>
-      <joint joint="twist2" coef="-12998"/>
+      <joint joint="twist1" coef="48742.4"/>
+      <joint joint="twist2" coef="-32494.9"/>
+      <joint joint="twist3" coef="9748.48"/>
+    </fixed>
+    <fixed name="root_slope" springlength="0">
+      <joint joint="flap1" coef="-8.69756e+06"/>
+      <joint joint="flap2" coef="1.30463e+07"/>
+      <joint joint="flap3" coef="-4.34878e+06"/>
     </fixed>
   </tendon>
 
@@ -362,5 +369,15 @@
 
     <tendonvel tendon="patch1" name="sdot1"/>
     <framequat objtype="site" objname="tip" name="tip_quat"/>
+
+    <tendonpos tendon="root_slope" name="root_slope"/>
+
+    <tendonvel tendon="root_moment" name="root_Mdot"/>
+
+    <tendonvel tendon="root_torque" name="root_Tdot"/>
+
+    <tendonvel tendon="root_slope" name="root_slope_dot"/>
+
+    <actuatorfrc actuator="patch1" name="u1"/>
   </sensor>
 </mujoco>

@@ -340,12 +340,19 @@
       <joint joint="twist32" coef="1"/>
     </fixed>
     <fixed name="root_moment" springlength="0">
-      <joint joint="flap1" coef="142879"/>
-      <joint joint="flap2" coef="-60665.5"/>
+      <joint joint="flap1" coef="178598"/>
+      <joint joint="flap2" coef="-151664"/>
+      <joint joint="flap3" coef="41478.8"/>
     </fixed>
     <fixed name="root_torque" springlength="0">
-      <joint joint="twist1" coef="44103.7"/>
-      <joint joint="twist2" coef="-20179.4"/>
+      <joint joint="twist1" coef="55129.6"/>
+      <joint joint="twist2" coef="-50448.5"/>
+      <joint joint="twist3" coef="13438.1"/>
+    </fixed>
+    <fixed name="root_slope" springlength="0">
+      <joint joint="flap1" coef="-381010"/>
+      <joint joint="flap2" coef="727986"/>
+      <joint joint="flap3" coef="-221220"/>
     </fixed>
   </tendon>
 
@@ -423,5 +430,37 @@
 
     <tendonvel tendon="patch12" name="sdot12"/>
     <framequat objtype="site" objname="tip" name="tip_quat"/>
+
+    <tendonpos tendon="root_slope" name="root_slope"/>
+
+    <tendonvel tendon="root_moment" name="root_Mdot"/>
+
+    <tendonvel tendon="root_torque" name="root_Tdot"/>
+
+    <tendonvel tendon="root_slope" name="root_slope_dot"/>
+
+    <actuatorfrc actuator="patch1" name="u1"/>
+
+    <actuatorfrc actuator="patch2" name="u2"/>
+
+    <actuatorfrc actuator="patch3" name="u3"/>
+
+    <actuatorfrc actuator="patch4" name="u4"/>
+
+    <actuatorfrc actuator="patch5" name="u5"/>
+
+    <actuatorfrc actuator="patch6" name="u6"/>
+
+    <actuatorfrc actuator="patch7" name="u7"/>
+
+    <actuatorfrc actuator="patch8" name="u8"/>
+
+    <actuatorfrc actuator="patch9" name="u9"/>
+
+    <actuatorfrc actuator="patch10" name="u10"/>
+
+    <actuatorfrc actuator="patch11" name="u11"/>
+
+    <actuatorfrc actuator="patch12" name="u12"/>
   </sensor>
 </mujoco>

@@ -247,4 +247,12 @@ def test_bad_arguments(uav16):
     dt0 = wm.model.opt.timestep
     linearize(wm, dt_s=1e-6)
     assert wm.model.opt.timestep == dt0  # restored
-    assert scipy.linalg.norm(linearize(wm, ctrl=np.zeros(wm.model.nu)).D) == 0.0
+    sys = linearize(wm, ctrl=np.zeros(wm.model.nu))
+    D = np.asarray(sys.D)
+    root = [sys.output_labels.index(n) for n in ("root_M", "root_T")]
+    others = [i for i in range(sys.noutputs) if i not in root]
+    volts = [i for i, n in enumerate(sys.input_labels) if n.startswith("V[")]
+    assert scipy.linalg.norm(D[others]) == 0.0  # positions only
+    # the root loads' only feedthrough: the patch torques on the root hinges (clamp reaction)
+    assert scipy.linalg.norm(np.delete(D[root], volts, axis=1)) == 0.0
+    assert scipy.linalg.norm(D[np.ix_(root, volts)]) > 0.0

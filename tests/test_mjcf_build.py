@@ -228,7 +228,8 @@ def test_names_order_and_gravity_parameter():
     assert wm.output_names[4:] == [f"s[{k}]" for k in range(12)]
     names = [m.sensor(i).name for i in range(m.nsensor)]
     assert names == ["tip_w", "tip_theta", "root_M", "root_T"] + [f"s{k}" for k in range(1, 13)] + [
-        f"sdot{k}" for k in range(1, 13)] + ["tip_quat"]  # fmt: skip
+        f"sdot{k}" for k in range(1, 13)] + ["tip_quat", "root_slope", "root_Mdot", "root_Tdot",
+        "root_slope_dot"] + [f"u{k}" for k in range(1, 13)]  # fmt: skip
     assert list(wm.patch_actuator_ids) == list(range(12))
     assert (wm.tip_force_actuator_id, wm.tip_torque_actuator_id) == (12, 13)
     assert wm.node_s_m[-1] == pytest.approx(wing.span_m)

@@ -10,11 +10,14 @@ force summation replaces.
 from __future__ import annotations
 
 import control
+import mujoco
 import numpy as np
 import pytest
+from conftest import uniform_wing_dict
 
-from avc_mj.config.wing import load_wing
+from avc_mj.config.wing import load_wing, wing_from_dict
 from avc_mj.data import scenarios_dir
+from avc_mj.mj.build import build_wing
 from avc_mj.modal.model import ModalModel
 
 WING = scenarios_dir() / "wings" / "thesis_uav_wing.toml"
@@ -92,3 +95,70 @@ def test_root_patch_induces_root_moment(wing):
     mb = m.actions.bending_nm_per_v[0]
     assert m.root_rows.voltage[1, 0] == pytest.approx(mb, rel=1e-12)
     assert m.c_root_moment @ q == pytest.approx(mb, rel=0.15)
+
+
+# --- the MuJoCo chain's root loads: the clamp reaction, as the modal force summation ------
+
+
+def _static(wm, generalized_force, scale=1e-6):
+    """Outputs (and the root shear) at the linear static equilibrium K q = f, evaluated at a
+    tiny multiple of it (geometric terms ~ scale²) and divided back."""
+    m, d = wm.model, mujoco.MjData(wm.model)
+    K = np.diag(m.jnt_stiffness[m.dof_jntid])
+    d.qpos[:] = scale * np.linalg.solve(K, generalized_force)
+    d.ctrl[:] *= 0.0
+    return m, d, K
+
+
+def _loads(wm, d, scale):
+    mujoco.mj_forward(wm.model, d)
+    out = dict(zip(wm.output_names, wm.outputs(d) / scale, strict=True))
+    return out["root_M"], out["root_T"], wm.root_shear_n(d) / scale
+
+
+def test_mujoco_root_loads_under_gravity_equal_the_exact_statics():
+    """Uniform wing under its weight: root shear −m g L and moment −m g L²/2 exactly (each
+    segment body carries its exact mass outboard of its hinge, and the quadratic stencil is
+    exact for a quadratic moment); the modal force summation gives the same."""
+    g = 9.80665  # standard gravity (ISO 80000-3), only a load level here
+    wing = wing_from_dict(uniform_wing_dict())
+    wm = build_wing(wing, 16, gravity_m_s2=g)
+    m, d = wm.model, mujoco.MjData(wm.model)
+    mujoco.mj_forward(m, d)
+    weight = -d.qfrc_bias.copy()  # generalized gravity forces at rest
+    scale = 1e-6
+    _, d, _ = _static(wm, weight, scale)
+    root_m, root_t, shear = _loads(wm, d, scale)
+    mass = wing.structure.sections[0].mass_per_length_kg_m
+    span = wing.span_m
+    assert shear == pytest.approx(-mass * g * span, rel=1e-6)
+    assert root_m == pytest.approx(-mass * g * span**2 / 2, rel=1e-6)
+    modal = ModalModel(wing, 4, 2).static_root_loads(-mass * g)
+    assert modal[0] == pytest.approx(shear, rel=1e-6)
+    assert modal[1] == pytest.approx(root_m, rel=1e-6)
+    assert abs(root_t) < 1e-9 * abs(root_m)
+
+
+def test_mujoco_root_loads_of_patch_voltages_are_the_clamp_reaction(wing):
+    """A patch voltage alone is self-equilibrated: the clamp feels nothing unless the patch
+    covers the root, where it feels the patch's induced moment m_b V, m_t V (the modal rows'
+    convention). The spring moment alone (the old sensor) read 1.5 k θ1 − 0.5 k θ2, which is
+    not zero when the hinges see different patch coverage."""
+    wm = build_wing(wing, 32)
+    modal = ModalModel(wing, 4, 4)
+    rows = modal.root_rows
+    actions = modal.actions
+    for k in (0, 6):  # patch 1 covers the root section; patch 7 starts at 0.6 m
+        scale = 1e-6
+        m, d, K = _static(wm, np.zeros(wm.model.nv), scale)
+        d.ctrl[wm.patch_actuator_ids[k]] = 1.0
+        mujoco.mj_forward(m, d)
+        d.qpos[:] = scale * np.linalg.solve(K, d.qfrc_actuator)
+        d.ctrl[wm.patch_actuator_ids[k]] = scale  # volts scaled with the deflection
+        root_m, root_t, shear = _loads(wm, d, scale)
+        expected_m, expected_t = rows.voltage[1, k], rows.voltage[2, k]
+        ref = max(abs(actions.bending_nm_per_v[k]), abs(actions.twist_nm_per_v[k]))
+        assert root_m == pytest.approx(expected_m, abs=1e-9 * ref)
+        assert root_t == pytest.approx(expected_t, abs=1e-9 * ref)
+        assert abs(shear) < 1e-9 * ref / wm.segment_length_m
+    assert rows.voltage[1, 0] != 0.0 and rows.voltage[1, 6] == 0.0

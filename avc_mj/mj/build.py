@@ -23,6 +23,7 @@ from __future__ import annotations
 import math
 import os
 import tempfile
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -88,7 +89,8 @@ class WingModel:
     lag_qpos_adr: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
     lag_dof_adr: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
     lag_stiffness_nm_rad: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    output_sensor_adr: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+    output_rows: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    root_shear_row: np.ndarray = field(default_factory=lambda: np.zeros(0))
     sensor_adr: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
     sensor_rate_adr: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
     prefix: str = ""
@@ -115,8 +117,13 @@ class WingModel:
         return np.arange(self.segments + 1) * self.segment_length_m
 
     def outputs(self, data: mujoco.MjData) -> np.ndarray:
-        """Position outputs in the order of :attr:`output_names` (from ``data.sensordata``)."""
-        return data.sensordata[self.output_sensor_adr].copy()
+        """Outputs in the order of :attr:`output_names`: ``output_rows @ data.sensordata``
+        (the root loads combine several sensors, see :func:`_root_rows`)."""
+        return self.output_rows @ data.sensordata
+
+    def root_shear_n(self, data: mujoco.MjData) -> float:
+        """Root shear (N, upward loads positive), from the same sensors as the root moment."""
+        return float(self.root_shear_row @ data.sensordata)
 
     def to_xml(self) -> str:
         """The MJCF text of the model (``spec.to_xml()``)."""
@@ -243,7 +250,7 @@ def _wing_spec(wing: WingConfig, n: int, mirror: bool = False) -> tuple[mujoco.M
     spec.worldbody.add_site(name="root", pos=[0.0, 0.0, 0.0])
     _add_segments(spec, sections, nodes, hinges, k_flap, k_twist, k_lag, mirror)
     n_patch = _add_patches(spec, sections, edges)
-    _add_load_tendons(spec, n, k_flap, k_twist)
+    _add_load_tendons(spec, hinges, k_flap, k_twist)
     for name, gear in (("F_tip", [0, 0, 1, 0, 0, 0]), ("T_tip", [0, 0, 0, *_TWIST_AXIS])):
         act = spec.add_actuator(name=name, target="tip")
         act.trntype = mujoco.mjtTrn.mjTRN_SITE
@@ -442,23 +449,50 @@ def _add_patches(spec: mujoco.MjSpec, sections: WingSections, edges: np.ndarray)
     return actions.count
 
 
-def _add_load_tendons(spec: mujoco.MjSpec, n: int, k_flap: np.ndarray, k_twist: np.ndarray) -> None:
-    """Tendons read by the tip-twist and root-load sensors."""
+#: Hinges used for the root loads: the internal moment at the first ``ROOT_STENCIL`` hinges
+#: is extrapolated to s = 0 by the polynomial through them (quadratic: exact for a uniform
+#: distributed load; the shear is minus its slope at s = 0).
+ROOT_STENCIL = 3
+
+
+def root_stencil(hinges_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Weights of the hinge moments giving the moment at s = 0 and its slope there.
+
+    The polynomial through the moments at the first ``min(ROOT_STENCIL, N)`` hinges, taken
+    at s = 0: ``M(0) = w0 · M_j`` and ``M'(0) = w1 · M_j`` (Lagrange interpolation).
+    """
+    s = np.asarray(hinges_m[: min(ROOT_STENCIL, len(hinges_m))], dtype=float)
+    inv = np.linalg.inv(np.vander(s, len(s), increasing=True))  # coefficients = inv @ M_j
+    return inv[0].copy(), inv[1].copy()
+
+
+def _add_load_tendons(
+    spec: mujoco.MjSpec, hinges: np.ndarray, k_flap: np.ndarray, k_twist: np.ndarray
+) -> None:
+    """Tendons read by the tip-twist and root-load sensors.
+
+    ``root_moment``, ``root_torque``, ``root_slope``: the hinge spring moments k·θ weighted
+    by :func:`root_stencil` (moment and torque at s = 0, moment slope). With the damper and
+    patch torques of the same hinges (:func:`_root_rows`) they give the internal moment,
+    which is smooth along the span; the spring moment alone jumps at every patch end.
+    """
     twist_sum = spec.add_tendon(name="twist_sum")
-    for j in range(n):
+    for j in range(len(hinges)):
         twist_sum.wrap_joint(f"twist{j + 1}", 1.0)
-    # Root loads: the hinge spring moments at ds/2 and 3ds/2, extrapolated linearly to s = 0
-    # (exact for a linear moment distribution; the hinge-1 moment alone is O(ds) off).
-    root_m = spec.add_tendon(name="root_moment")
-    root_m.wrap_joint("flap1", float(1.5 * k_flap[0]))
-    root_m.wrap_joint("flap2", float(-0.5 * k_flap[1]))
-    root_t = spec.add_tendon(name="root_torque")
-    root_t.wrap_joint("twist1", float(1.5 * k_twist[0]))
-    root_t.wrap_joint("twist2", float(-0.5 * k_twist[1]))
+    w0, w1 = root_stencil(hinges)
+    for name, kind, k, w in (
+        ("root_moment", "flap", k_flap, w0),
+        ("root_torque", "twist", k_twist, w0),
+        ("root_slope", "flap", k_flap, w1),
+    ):
+        tendon = spec.add_tendon(name=name)
+        for j in range(len(w)):
+            tendon.wrap_joint(f"{kind}{j + 1}", float(w[j] * k[j]))
 
 
 def _add_sensors(spec: mujoco.MjSpec, n_patch: int) -> None:
-    """Sensors in the order of the modal outputs, then velocities and the tip attitude."""
+    """Sensors in the order of the modal outputs, then velocities and the tip attitude, then
+    what the root loads add to the spring moments (damper rates, patch voltages)."""
     S, O = mujoco.mjtSensor, mujoco.mjtObj
     plan = [
         ("tip_w", S.mjSENS_FRAMEPOS, O.mjOBJ_SITE, "tip"),
@@ -470,6 +504,13 @@ def _add_sensors(spec: mujoco.MjSpec, n_patch: int) -> None:
     plan += [(f"s{k}", S.mjSENS_TENDONPOS, O.mjOBJ_TENDON, f"patch{k}") for k in patches]
     plan += [(f"sdot{k}", S.mjSENS_TENDONVEL, O.mjOBJ_TENDON, f"patch{k}") for k in patches]
     plan.append(("tip_quat", S.mjSENS_FRAMEQUAT, O.mjOBJ_SITE, "tip"))
+    plan += [
+        ("root_slope", S.mjSENS_TENDONPOS, O.mjOBJ_TENDON, "root_slope"),
+        ("root_Mdot", S.mjSENS_TENDONVEL, O.mjOBJ_TENDON, "root_moment"),
+        ("root_Tdot", S.mjSENS_TENDONVEL, O.mjOBJ_TENDON, "root_torque"),
+        ("root_slope_dot", S.mjSENS_TENDONVEL, O.mjOBJ_TENDON, "root_slope"),
+    ]
+    plan += [(f"u{k}", S.mjSENS_ACTUATORFRC, O.mjOBJ_ACTUATOR, f"patch{k}") for k in patches]
     for name, kind, obj, target in plan:
         spec.add_sensor(name=name, type=kind, objtype=obj, objname=target)
 
@@ -522,6 +563,69 @@ def _set_damping(
         joint.damping = [2.0 * zeta / omega[kind] * joint.stiffness[0], 0.0, 0.0]
 
 
+def _root_rows(
+    moment: np.ndarray,
+    torque: np.ndarray,
+    shear: np.ndarray,
+    parts: _WingParts,
+    model: mujoco.MjModel,
+    find: Callable[[mujoco.mjtObj, str], int],
+    sens: Callable[[str], int],
+) -> None:
+    """Fill the sensor rows of the root moment, torque and shear (the clamp reaction).
+
+    At hinge j the chain transmits the internal moment k·θ + b·θ̇ − τ_patch (spring, damper
+    and the patches' hinge torque, gear · tendon coefficient · V); it is smooth along the
+    span, unlike the spring moment alone, which jumps at every patch end.
+    :func:`root_stencil` extrapolates it to s = 0 and gives its slope (shear = −slope).
+    Patches covering the root section add their induced moment there (m_b·V, m_t·V), as
+    :meth:`avc_mj.modal.model.ModalModel.root_load_rows` does, so both models report the
+    same reaction.
+    """
+    w0, w1 = root_stencil(parts.hinges)
+    ratio = {}
+    for kind in ("flap", "twist"):
+        j_ids = [find(mujoco.mjtObj.mjOBJ_JOINT, f"{kind}{j + 1}") for j in range(len(w0))]
+        r = np.array(
+            [model.dof_damping[model.jnt_dofadr[j]] / model.jnt_stiffness[j] for j in j_ids]
+        )
+        if np.ptp(r) > 1e-12 * max(float(np.max(np.abs(r))), 1e-300):
+            raise ArgumentError(
+                "model", r, f"one damping/stiffness ratio on the root {kind} hinges"
+            )
+        ratio[kind] = float(r[0])
+    patch_torque: dict[str, np.ndarray] = {}
+    for kind in ("flap", "twist"):  # gear · tendon coefficient on the stencil's hinges
+        joints = [find(mujoco.mjtObj.mjOBJ_JOINT, f"{kind}{j + 1}") for j in range(len(w0))]
+        per_volt = np.zeros((parts.n_patch, len(w0)))
+        for k in range(parts.n_patch):
+            t = find(mujoco.mjtObj.mjOBJ_TENDON, f"patch{k + 1}")
+            gear = model.actuator_gear[find(mujoco.mjtObj.mjOBJ_ACTUATOR, f"patch{k + 1}"), 0]
+            for w_adr in range(model.tendon_adr[t], model.tendon_adr[t] + model.tendon_num[t]):
+                if model.wrap_objid[w_adr] in joints:
+                    j = joints.index(model.wrap_objid[w_adr])
+                    per_volt[k, j] = gear * model.wrap_prm[w_adr]
+        patch_torque[kind] = per_volt
+    for row, kind, tendon, w in (
+        (moment, "flap", "root_M", w0),
+        (torque, "twist", "root_T", w0),
+        (shear, "flap", "root_slope", w1),
+    ):
+        sign = -1.0 if row is shear else 1.0
+        row[sens(tendon)] += sign
+        row[sens({"root_M": "root_Mdot", "root_T": "root_Tdot"}.get(tendon, "root_slope_dot"))] += (
+            sign * ratio[kind]
+        )
+        for k, torques in enumerate(patch_torque[kind]):  # hinge torques per volt of patch k
+            row[sens(f"u{k + 1}")] -= sign * float(w @ torques[: len(w)])
+    actions = parts.sections.actions if parts.n_patch else None
+    if actions is not None:
+        covers = (actions.bounds_m[:, 0] <= 0.0) & (actions.bounds_m[:, 1] > 0.0)
+        for k in np.flatnonzero(covers):
+            moment[sens(f"u{k + 1}")] += actions.bending_nm_per_v[k]
+            torque[sens(f"u{k + 1}")] += actions.twist_nm_per_v[k]
+
+
 def wing_model_in(
     spec: mujoco.MjSpec,
     model: mujoco.MjModel,
@@ -552,8 +656,12 @@ def wing_model_in(
 
     outs = [sig.TIP_W, sig.TIP_THETA, sig.ROOT_MOMENT, sig.ROOT_TORQUE]
     outs += sig.family(sig.SENSOR, n_patch)
-    out_adr = [sens("tip_w") + 2, sens("tip_theta"), sens("root_M"), sens("root_T")]
-    out_adr += [sens(f"s{k + 1}") for k in range(n_patch)]
+    rows = np.zeros((len(outs) + 1, model.nsensordata))  # the outputs, then the root shear
+    rows[0, sens("tip_w") + 2] = 1.0
+    rows[1, sens("tip_theta")] = 1.0
+    for k in range(n_patch):
+        rows[4 + k, sens(f"s{k + 1}")] = 1.0
+    _root_rows(rows[2], rows[3], rows[-1], parts, model, find, sens)
     lag = bool(len(parts.k_lag))
     bodies = np.array([find(mujoco.mjtObj.mjOBJ_BODY, f"seg{j + 1}") for j in range(n)])
     own = set(int(b) for b in bodies)
@@ -582,7 +690,8 @@ def wing_model_in(
         lag_qpos_adr=adr("lag", model.jnt_qposadr) if lag else np.zeros(0, dtype=int),
         lag_dof_adr=adr("lag", model.jnt_dofadr) if lag else np.zeros(0, dtype=int),
         lag_stiffness_nm_rad=parts.k_lag,
-        output_sensor_adr=np.array(out_adr, dtype=int),
+        output_rows=rows[:-1],
+        root_shear_row=rows[-1],
         sensor_adr=np.array([sens(f"s{k + 1}") for k in range(n_patch)], dtype=int),
         sensor_rate_adr=np.array([sens(f"sdot{k + 1}") for k in range(n_patch)], dtype=int),
         prefix=prefix,

@@ -123,7 +123,7 @@ def linearize(
     else:
         Ac = np.real(scipy.linalg.logm(Ad)) / dt
         Bc = np.linalg.solve(Ad - np.eye(nx), Ac @ Bd)
-    rows = wm.output_sensor_adr
+    rows = wm.output_rows  # outputs = rows @ sensordata
     joints = wm.joint_names
     n_patch = len(wm.patch_actuator_ids)
     inputs = sig.family(sig.VOLTAGE, n_patch) + [sig.TIP_FORCE, sig.TIP_TORQUE]
@@ -138,8 +138,8 @@ def linearize(
     return control.ss(
         Ac[np.ix_(states, states)],
         Bc[np.ix_(states, order)],
-        Cd[np.ix_(rows, states)],
-        Dd[np.ix_(rows, order)],
+        (rows @ Cd)[:, states],
+        (rows @ Dd)[:, order],
         states=[sig.indexed(sig.JOINT_POSITION, j) for j in joints]
         + [sig.indexed(sig.JOINT_VELOCITY, j) for j in joints]
         + act_names,

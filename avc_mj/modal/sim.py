@@ -17,6 +17,7 @@ import numpy as np
 
 from avc_mj.controllers import signals as sig
 from avc_mj.core.record import Record, record_signals
+from avc_mj.modal.model import ROOT_SHEAR
 from avc_mj.physics.gusts import GustField, TipForceHistory
 
 
@@ -58,7 +59,9 @@ def simulate_state_space(
         )
     )
     sysd = control.c2d(ss, dt_s, method="zoh")
-    Ad, Bd, C = np.asarray(sysd.A), np.asarray(sysd.B), np.asarray(ss.C)
+    Ad, Bd = np.asarray(sysd.A), np.asarray(sysd.B)
+    C, D = np.asarray(ss.C), np.asarray(ss.D)  # force-summation root loads have D ≠ 0
+    i_shear = outputs.index(ROOT_SHEAR) if ROOT_SHEAR in outputs else None
     Cs_pos = C[np.ix_(s_rows, q_pos)] if s_rows else np.zeros((0, len(q_pos)))
     n_steps = int(math.ceil(duration_s / dt_s - 1e-9))
     ctrl_every = 1
@@ -71,6 +74,8 @@ def simulate_state_space(
             )
     n_patch = len(v_cols)
     record_widths = record_signals(n_patch)
+    if i_shear is not None:
+        record_widths["root_shear_n"] = 1
     meta = {"timestep_s": dt_s, "integrator": "exact zoh"}
     if v_max_v is not None and len(v_max_v):
         meta["v_max_v"] = float(np.max(v_max_v))
@@ -96,7 +101,7 @@ def simulate_state_space(
             }
             volts = np.asarray(controller(t, meas), dtype=float)
             u[v_cols] = volts
-        y = C @ x
+        y = C @ x + D @ u
         values = {
             "tip_w_m": y[o["tip_w"]],
             "tip_theta_rad": y[o["tip_theta"]],
@@ -105,6 +110,8 @@ def simulate_state_space(
             "gust_w_m_s": g,
             "tip_force_n": u[i_f],
         }
+        if i_shear is not None:
+            values["root_shear_n"] = y[i_shear]
         if n_patch:
             values["voltage_v"] = volts.copy()
             values["sensor"] = y[s_rows]

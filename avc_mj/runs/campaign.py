@@ -50,6 +50,7 @@ AXES: dict[str, tuple[str, float | None, float | None]] = {
 ENVELOPE_SIGNALS = {
     "root_bending_nm": "N m",
     "root_torque_nm": "N m",
+    "root_shear_n": "N",
     "tip_w_m": "m",
     "tip_theta_rad": "rad",
     "voltage_v": "V",
