@@ -19,13 +19,13 @@ test: $(STAMP)
 	$(BIN)/python -m pytest -q
 
 lint: $(STAMP)
-	$(BIN)/ruff check avc_mj controllers tests benchmarks scenarios examples
-	$(BIN)/ruff format --check avc_mj controllers tests benchmarks scenarios examples
+	$(BIN)/ruff check avc_mj controllers tests benchmarks scenarios examples tools
+	$(BIN)/ruff format --check avc_mj controllers tests benchmarks scenarios examples tools
 	$(BIN)/python tests/layers.py
 
 format: $(STAMP)
-	$(BIN)/ruff format avc_mj controllers tests benchmarks scenarios examples
-	$(BIN)/ruff check --fix avc_mj controllers tests benchmarks scenarios examples
+	$(BIN)/ruff format avc_mj controllers tests benchmarks scenarios examples tools
+	$(BIN)/ruff check --fix avc_mj controllers tests benchmarks scenarios examples tools
 
 # The README picture: the demo's tip-twist plot (the demo itself writes only its run folder).
 picture: $(STAMP)

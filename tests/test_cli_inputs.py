@@ -71,3 +71,49 @@ gain_fractions = [0.5]
     p.write_text(text)
     assert main(["run", str(p), "--out", str(tmp_path / "o")]) == 2
     assert "target_modes" in capsys.readouterr().err
+
+
+def test_empty_speeds_flag_is_an_error_not_the_default(capsys) -> None:
+    """Issue 16 item 8: `--speeds ''` silently swept the default speeds."""
+    assert main(["stability", UAV, "--speeds", ""]) == 2
+    assert "'--speeds'" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("model", "duration", "field"),
+    [
+        ("[model]\ntimestep_s = 1e-9\n", 1.0, "model.timestep_s"),  # 1e9 steps: was OOM-killed
+        ("", 1e9, "duration_s"),  # a 36 TiB record: was a numpy MemoryError traceback
+        (
+            "[outputs]\nsample_period_s = 0.01\nframe_period_s = 1e-5\n",
+            10.0,
+            "outputs.frame_period_s",
+        ),
+    ],
+)
+def test_runs_too_large_for_the_machine_are_refused_before_they_start(
+    tmp_path, capsys, model, duration, field
+) -> None:
+    """Issue 16 item 7: step count, record and recording size are checked against
+    MAX_RUN_STEPS / MAX_RUN_SAMPLES / MAX_RUN_FRAMES with the field to change."""
+    p = tmp_path / "s.toml"
+    p.write_text(
+        f'name = "big"\nwing = "{BEAM}"\nduration_s = {duration!r}\n{model}'
+        '[[variants]]\nname = "free"\n'
+    )
+    assert main(["run", str(p), "--out", str(tmp_path / "o"), "--no-rerun"]) == 2
+    err = capsys.readouterr().err
+    assert f"field '{field}'" in err
+    summary = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert summary["variants"]["free"]["status"] == "not run"  # and nothing was simulated
+    assert not (tmp_path / "o" / "timeseries.npz").exists()
+
+
+def test_patch_count_has_a_resource_limit(tmp_path) -> None:
+    """Issue 16 item 7: 10000 patches asked 17.9 GiB (then ran for minutes)."""
+    from avc_mj.config.wing import MAX_PATCHES, load_wing
+    from avc_mj.core.errors import ConfigError
+
+    with pytest.raises(ConfigError) as err:
+        load_wing(UAV, overrides={"patches": {"count": MAX_PATCHES + 1, "pitch_m": 0.001}})
+    assert err.value.field == "patches.count"

@@ -183,3 +183,12 @@ def test_aileron_effectiveness_error_names_the_wing_file(uav_path):
         load_wing(uav_path, overrides={"aero": {"aileron": aileron}})
     assert err.value.file == str(uav_path)
     assert err.value.field == "aero.aileron.effectiveness"
+
+
+def test_patch_angle_of_90_degrees_is_refused(uav_path):
+    """Issue 16 item 7: at 90° a patch has no moment per volt and, with
+    spanwise_extent = "length", an infinite width/cos β (a LinAlgError in `modes`)."""
+    with pytest.raises(ConfigError) as err:
+        load_wing(uav_path, overrides={"patches": {"angle_deg": 90.0}})
+    assert err.value.field == "patches.angle_deg"
+    assert "< 90" in err.value.allowed

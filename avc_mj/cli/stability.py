@@ -125,7 +125,7 @@ def _table(wing: WingConfig, name: str, res: st.StabilityResult, columns: int = 
 def run_cli(args: argparse.Namespace) -> int:
     """Run ``avc-mj stability`` (see :func:`add_arguments`); returns the exit status."""
     wing = load_wing(args.wing)
-    speeds = st.parse_speeds(args.speeds) if args.speeds else st.default_speeds(wing)
+    speeds = st.parse_speeds(args.speeds) if args.speeds is not None else st.default_speeds(wing)
     names = st.MODELS if args.model == "both" else (args.model,)
     rho = _density(args)
     preload = st.Preload(

@@ -114,6 +114,10 @@ class PatchSet:
 #: machine; one validator for files and flags, :func:`check_model_counts`).
 MAX_MODES = 60
 MAX_SEGMENTS = 512
+#: Largest patch count of one ``[patches]`` table (a resource limit: every patch end is a
+#: section break of the quadrature and a tendon of the MuJoCo model; 200 patches take about
+#: 6 s to model, 1000 about 45 s and 2 GiB, 10000 did not finish).
+MAX_PATCHES = 200
 
 
 def check_model_counts(
@@ -425,9 +429,9 @@ def _patch_value(t: Table, key: str) -> float:
 
 
 def _read_patches(t: Table, structure: Structure) -> PatchSet:
-    count = t.get_int("count", min=1, max=10000)
+    count = t.get_int("count", min=1, max=MAX_PATCHES)
     length, width, thickness = (_patch_value(t, k) for k in ("length_m", "width_m", "thickness_m"))
-    angle = math.radians(t.get_float("angle_deg", min=0.0, max=90.0))
+    angle = math.radians(t.get_float("angle_deg", min=0.0, max=90.0, max_exclusive=True))
     ep = _patch_value(t, "youngs_modulus_pa")
     gp = _patch_value(t, "shear_modulus_pa")
     d31 = t.get_float("d31_m_v")

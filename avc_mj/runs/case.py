@@ -136,6 +136,7 @@ def run_case(
     if scenario.step_rule == "spectral":
         _spectral_step(wm, aero, design, variant, scenario, qpos0)
     _check_excitation(scenario, gust, wm.model.opt.timestep)
+    check_run_size(scenario, wm.model.opt.timestep)
     t_free = _free_decay_start(scenario, gust)
     check_plant = plant
     if aero is not None and not scenario.design_with_aero:
@@ -323,6 +324,53 @@ def _check_excitation(scenario: Scenario, gust: object | None, dt_s: float) -> N
         )
 
 
+#: Resource limits of one run (not physics): the physics steps it may take (about two
+#: hours of MuJoCo stepping on one core) and the samples it may record (about 1.5 GiB of
+#: signals). A larger run is refused before it starts, naming the field to change.
+MAX_RUN_STEPS = 200_000_000
+MAX_RUN_SAMPLES = 5_000_000
+#: 3D frames a recording may hold (each holds every segment's pose: about 0.4 GiB at 32).
+MAX_RUN_FRAMES = 200_000
+
+
+def check_run_size(scenario: Scenario, dt_s: float) -> None:
+    """Refuse a run whose step count or record would exceed :data:`MAX_RUN_STEPS` /
+    :data:`MAX_RUN_SAMPLES` (a 1e-9 s step or a 1e9 s duration), before any allocation."""
+    steps = scenario.duration_s / dt_s
+    sample = scenario.sample_period_s or dt_s
+    samples = scenario.duration_s / max(sample, dt_s)
+    if steps > MAX_RUN_STEPS:
+        field = "model.timestep_s" if scenario.timestep_s is not None else "duration_s"
+        value = scenario.timestep_s if scenario.timestep_s is not None else scenario.duration_s
+        raise ConfigError(
+            str(scenario.source),
+            field,
+            value,
+            f"a run of at most {MAX_RUN_STEPS:.3g} time steps (duration {scenario.duration_s:.6g}"
+            f" s / dt {dt_s:.3g} s = {steps:.3g})",
+        )
+    if samples > MAX_RUN_SAMPLES:
+        field = "outputs.sample_period_s" if scenario.sample_period_s else "duration_s"
+        value = scenario.sample_period_s or scenario.duration_s
+        raise ConfigError(
+            str(scenario.source),
+            field,
+            value,
+            f"a record of at most {MAX_RUN_SAMPLES:.3g} samples (duration "
+            f"{scenario.duration_s:.6g} s / sample period {sample:.3g} s = {samples:.3g}; "
+            "set a longer [outputs] sample_period_s)",
+        )
+    frames = scenario.duration_s / max(scenario.frame_period_s, dt_s)
+    if frames > MAX_RUN_FRAMES:
+        raise ConfigError(
+            str(scenario.source),
+            "outputs.frame_period_s",
+            scenario.frame_period_s,
+            f"a recording of at most {MAX_RUN_FRAMES:.3g} 3D frames (duration "
+            f"{scenario.duration_s:.6g} s / frame period = {frames:.3g})",
+        )
+
+
 def watch_limits(
     scenario: Scenario, span_m: float, plant: Any, free_decay_start_s: float
 ) -> tuple[WatchLimits, list[str]]:
@@ -417,6 +465,7 @@ def _run_modal_case(case: Case, notify: Callable[[str], None] | None) -> CaseRes
     )  # fmt: skip
     dt = variant.controller.period_s if controller is not None else None
     dt = dt or scenario.sample_period_s or MODAL_CASE_STEP_S
+    check_run_size(scenario, dt)
     x0 = None
     if aero is not None and scenario.start_from_trim:
         q = trim_deflection(design, aero)
