@@ -247,6 +247,20 @@ class PPF(SampledController):
         ctrl.sampled_spectral_radius = rho
         return ctrl
 
+    def sampled_closed_loop_eigs_on(self, plant: control.StateSpace) -> NDArray[np.complex128]:
+        """Continuous-equivalent eigenvalues ``log(z) / T`` of this controller's sampled loop
+        on another named modal plant with the same patches and sensors (e.g. the same wing
+        with more assumed modes, which the 2 + 2-mode design model misses: the residual
+        flexibility of the collocated loop moves its poles by a few percent)."""
+        parts = parse_modal_plant(plant)
+        a_d, b_d = zoh(parts.A, parts.B_v, self.period_s)
+        c_s, d_s = parts.sensors()
+        sel = np.eye(self.sensor_to_mode.shape[0])[self.targets, :]
+        b_f = self.B_fd @ sel @ self.sensor_to_mode
+        v_of_z = self.g_map @ self.C_f
+        a_cl = np.block([[a_d, b_d @ v_of_z], [b_f @ c_s, self.A_fd + b_f @ d_s @ v_of_z]])
+        return np.log(np.linalg.eigvals(a_cl).astype(complex)) / self.period_s
+
     def _reset_state(self) -> None:
         self._z = np.zeros(self.A_fd.shape[0])
 

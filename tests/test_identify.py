@@ -270,10 +270,11 @@ def test_structure_closed_form_laws():
 # ---- MuJoCo records: the numbers the issue asks for --------------------------------------
 
 
-def test_beam_impact_free_and_piezo_damping_match_linear_model(beam_run):
+def test_beam_impact_free_and_controlled_match_linear_model(beam_run):
     """First bending and first torsion within 1 % (omega) and 10 % (zeta) of the run's
-    linear model (summary.json), free and controlled (piezo damping, 505 V: linear)."""
-    for variant in ("free", "piezo_damping"):
+    linear model (summary.json), free and controlled (piezo damping, 505 V: linear; PPF,
+    whose summary model is its loop on the converged plant, ``closed_loop_converged``)."""
+    for variant in ("free", "piezo_damping", "ppf"):
         result = _identify(beam_run, variant)
         assert result["method"] == "era"
         for kind in ("bending", "torsion"):
@@ -288,9 +289,10 @@ def test_beam_impact_free_and_piezo_damping_match_linear_model(beam_run):
             assert abs(row["damping_rel_diff"]) < 0.10
 
 
-def _ppf_reference_eigs(scenario: Path) -> np.ndarray:
+def _ppf_reference_eigs(scenario: Path, modes: int) -> np.ndarray:
     """Sampled closed loop of the run's PPF controller (designed on 2 + 2 modes, as in the
-    run) on a 10 + 10-mode plant: the converged linear model of the PPF record."""
+    run) on a plant with ``modes`` + ``modes`` assumed modes, written out here from the
+    controller's matrices (the library's ``sampled_closed_loop_eigs_on`` is checked)."""
     from avc_mj.controllers.base import parse_modal_plant, zoh
     from avc_mj.modal.model import ModalModel
     from avc_mj.runs.control_setup import make_controller
@@ -301,7 +303,7 @@ def _ppf_reference_eigs(scenario: Path) -> np.ndarray:
     wing = sc.wing_for(var)
     design = ModalModel(wing, sc.design_bending_modes, sc.design_torsion_modes)
     ctrl = make_controller(var.controller, design, design.state_space())
-    fine = parse_modal_plant(ModalModel(wing, 10, 10).state_space())
+    fine = parse_modal_plant(ModalModel(wing, modes, modes).state_space())
     a_d, b_d = zoh(fine.A, fine.B_v, ctrl.period_s)
     c_s, d_s = fine.sensors()
     sel = np.eye(ctrl.sensor_to_mode.shape[0])[ctrl.targets, :]
@@ -311,28 +313,27 @@ def _ppf_reference_eigs(scenario: Path) -> np.ndarray:
     return np.log(np.linalg.eigvals(a_cl).astype(complex)) / ctrl.period_s
 
 
-def test_beam_impact_ppf_matches_converged_linear_model(beam_run):
-    """PPF: the summary's 2 + 2-mode model misses the residual flexibility of the higher
-    modes in the collocated loop (its first closed-loop bending pole is 3.8 % off); against
-    the converged sampled closed loop (10 + 10 modes) ERA is within 1 % / 10 %."""
-    result = _identify(beam_run, "ppf")
-    ref = _ppf_reference_eigs(beam_run.parent / "beam.toml")
-    ref = ref[ref.imag > 0.0]
-    for kind in ("bending", "torsion"):
-        row = _first(result, kind)
-        w, z = row["omega_rad_s"], row["damping_ratio"]
-        s_id = complex(-z * w, w * math.sqrt(1.0 - z**2))
-        near = ref[np.argmin(np.abs(ref - s_id))]
-        d_w = (row["omega_rad_s"] - abs(near)) / abs(near)
-        z_ref = -near.real / abs(near)
-        d_z = (row["damping_ratio"] - z_ref) / z_ref
-        print(
-            f"ppf {kind}: omega {row['omega_rad_s']:.2f} zeta {row['damping_ratio']:.4f}; "
-            f"summary model {row['model_omega_rad_s']:.2f}/{row['model_damping_ratio']:.4f} "
-            f"({100 * row['omega_rel_diff']:+.2f} %, {100 * row['damping_rel_diff']:+.1f} %); "
-            f"converged {abs(near):.2f}/{z_ref:.4f} ({100 * d_w:+.2f} %, {100 * d_z:+.1f} %)"
-        )
-        assert abs(d_w) < 0.01 and abs(d_z) < 0.10
+def test_beam_ppf_summary_model_is_the_converged_closed_loop(beam_run):
+    """The PPF summary's ``closed_loop_converged`` (24 + 24 modes) equals the loop written
+    out here at 24 + 24 modes to 1e-9 and is nearly converged: the collocated loop converges
+    slowly (the patch-end couples' residual flexibility), 16 -> 24 modes moves its poles by
+    at most 0.22 % (bound 0.3 %), while the 2 + 2 design model's first closed-loop bending
+    pole is 5 % away in the complex plane (3.7 % in omega, 12 % in zeta)."""
+    from avc_mj.analysis.identify import model_eigenvalues
+
+    summary = json.loads((beam_run / "summary.json").read_text())
+    lib = model_eigenvalues(summary["variants"]["ppf"], "closed_loop_converged")
+    design = model_eigenvalues(summary["variants"]["ppf"], "closed_loop")
+    ref24 = _ppf_reference_eigs(beam_run.parent / "beam.toml", 24)
+    ref16 = _ppf_reference_eigs(beam_run.parent / "beam.toml", 16)
+    for z in sorted(lib[lib.imag > 0.0], key=abs)[:2]:  # first bending, first torsion
+        assert np.min(np.abs(ref24 - z)) < 1e-9 * abs(z)
+        print(f"24 vs 16 modes: {np.min(np.abs(ref16 - z)) / abs(z):.2e}")
+        assert np.min(np.abs(ref16 - z)) < 3e-3 * abs(z)
+    first_bending = min(lib[lib.imag > 0.0], key=abs)
+    d_design = np.min(np.abs(design - first_bending)) / abs(first_bending)
+    print(f"design-model gap at the first bending pole: {100 * d_design:.2f} %")
+    assert d_design > 0.01  # the design model is not the converged one: the test can fail
 
 
 @pytest.mark.parametrize("snr_db", [40.0, 20.0])

@@ -700,11 +700,14 @@ def identify_variant(arrays: Mapping[str, np.ndarray], variant: str) -> Identifi
     return identify_output_only(t, y, channels=names)
 
 
-def model_eigenvalues(summary_variant: Mapping[str, Any]) -> ComplexArray | None:
-    """The variant's linear eigenvalues from ``summary.json``: closed loop if given, else
-    open loop; None when the summary has neither."""
+def model_eigenvalues(
+    summary_variant: Mapping[str, Any], which: str | None = None
+) -> ComplexArray | None:
+    """The variant's linear eigenvalues from ``summary.json``: ``which`` (e.g.
+    ``"closed_loop_converged"``), or the closed loop if given, else the open loop; None
+    when the summary has none of them."""
     lin = summary_variant.get("linear_eigenvalues") or {}
-    entries = lin.get("closed_loop") or lin.get("open_loop")
+    entries = lin.get(which) if which else (lin.get("closed_loop") or lin.get("open_loop"))
     if not entries:
         return None
     return np.array(

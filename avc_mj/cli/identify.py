@@ -91,9 +91,16 @@ def identify_run_variant(
     ident = idt.identify_variant(arrays, variant)
     closed = entry.get("controller") not in (None, "none")
     lin = entry.get("linear_eigenvalues") or {}
-    # a closed loop is compared only with closed-loop eigenvalues (rate feedback has none)
-    model = "closed_loop" if lin.get("closed_loop") else (None if closed else "open_loop")
-    eigs = idt.model_eigenvalues(entry) if model is not None else None
+    # a closed loop is compared only with closed-loop eigenvalues (rate feedback has none);
+    # the loop on the converged plant when the summary has it (PPF: the design model's
+    # 2 + 2 modes miss the residual flexibility of the collocated loop)
+    if lin.get("closed_loop_converged"):
+        model = "closed_loop_converged"
+    elif lin.get("closed_loop"):
+        model = "closed_loop"
+    else:
+        model = None if closed else "open_loop"
+    eigs = idt.model_eigenvalues(entry, model) if model is not None else None
     out: dict[str, Any] = {
         "variant": variant,
         "method": ident.method,

@@ -34,7 +34,7 @@ from avc_mj.mj.unsteady_callback import make_callback
 from avc_mj.modal.aero import aeroelastic_state_space, trim_deflection
 from avc_mj.modal.model import ModalModel
 from avc_mj.modal.sim import simulate_state_space
-from avc_mj.runs.control_setup import linear_eigenvalues, make_controller
+from avc_mj.runs.control_setup import converged_plant, linear_eigenvalues, make_controller
 from avc_mj.runs.scenario import Scenario, Variant, build_gust
 
 #: The models a case can be flown on.
@@ -173,7 +173,9 @@ def run_case(
     metrics["warnings"] = warnings
     metrics["linear_eigenvalues"] = {
         k: [eigenvalue_entry(z) for z in v]
-        for k, v in linear_eigenvalues(controller, plant).items()
+        for k, v in linear_eigenvalues(
+            controller, plant, converged_plant(controller, wing, aero, scenario.spanwise)
+        ).items()
     }
     return CaseResult(case, rec, metrics)
 

@@ -16,6 +16,8 @@ which law, on which linear model, with which limits. Each variant uses:
 
 from __future__ import annotations
 
+from typing import Any
+
 import control
 import numpy as np
 
@@ -24,6 +26,7 @@ from avc_mj.controllers.base import ControllerError, parse_modal_plant
 from avc_mj.controllers.combine import Sum
 from avc_mj.controllers.rate_feedback import RateFeedback
 from avc_mj.core.errors import ConfigError
+from avc_mj.modal.aero import aeroelastic_state_space
 from avc_mj.modal.model import ModalModel
 from avc_mj.runs.scenario import ControllerSettings
 
@@ -103,9 +106,31 @@ def _ppf(settings: ControllerSettings, design: ModalModel, plant: control.StateS
     return PPF.design(plant, gains=gains, **common)
 
 
-def linear_eigenvalues(controller: object, plant: control.StateSpace) -> dict[str, list]:
+#: Assumed modes per family of the converged plant a PPF loop is also closed on (the
+#: the `modes` command's converged count; docs/identification.md).
+CONVERGED_PLANT_MODES = 24
+
+
+def converged_plant(
+    controller: object, wing: Any, aero: Any, spanwise: Any = None
+) -> control.StateSpace | None:
+    """For a PPF controller, the run's wing with :data:`CONVERGED_PLANT_MODES` modes per
+    family (with its air when the run has air); None for other controllers (their
+    ``closed_loop`` stays the design model's)."""
+    if not isinstance(controller, PPF):
+        return None
+    fine = ModalModel(wing, CONVERGED_PLANT_MODES, CONVERGED_PLANT_MODES)
+    return aeroelastic_state_space(fine, aero, spanwise) if aero is not None else fine.state_space()
+
+
+def linear_eigenvalues(
+    controller: object,
+    plant: control.StateSpace,
+    converged_plant: control.StateSpace | None = None,
+) -> dict[str, list]:
     """Open- and closed-loop eigenvalues of the design model (continuous, no saturation,
-    no sampling): the analogue of thesis Table 4.3."""
+    no sampling): the analogue of thesis Table 4.3. With ``converged_plant`` and a PPF
+    controller, also ``closed_loop_converged``: its sampled loop on that plant."""
     parts = parse_modal_plant(plant)
     A = parts.A
     out = {"open_loop": _sorted(np.linalg.eigvals(A))}
@@ -113,6 +138,9 @@ def linear_eigenvalues(controller: object, plant: control.StateSpace) -> dict[st
         return out
     if isinstance(controller, PPF):
         out["closed_loop"] = _sorted(controller.closed_loop_eigs)
+        if converged_plant is not None:
+            lam = controller.sampled_closed_loop_eigs_on(converged_plant)
+            out["closed_loop_converged"] = _sorted(lam)
         return out
     gain_of = getattr(controller, "state_feedback", None)  # any callable with period_s may run
     F = gain_of(parts.n_states) if gain_of is not None else None
