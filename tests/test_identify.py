@@ -90,8 +90,8 @@ scale_length_m = 533.4
 dt_s = 0.01
 spanwise = "uniform"
 [design]
-bending_modes = 2
-torsion_modes = 2
+bending_modes = 4               # at 25 m/s the 2 + 2 model's torsion is 2.4 % above the
+torsion_modes = 8               # converged one (28.69 vs 28.01 rad/s); 4 + 8: 28.15
 aero = true
 [outputs]
 sample_period_s = 0.005
@@ -350,17 +350,20 @@ def test_feedback_structure_rate_feedback_and_ppf(beam_run, snr_db):
 
 
 def test_uav_dryden_torsion_against_both_models(uav_run):
-    """SSI on the MuJoCo turbulence record: first torsion within 3 % of the run's 2 + 2
-    model (the issue's bound) and within 0.5 % of MuJoCo's own linearisation at 12 m/s
-    (8 segments), the independent reference. zeta is printed, not checked: from 60 s its
-    statistical error is ~1/sqrt(zeta omega T) = 1/sqrt(0.0045 * 31 * 60) ~ 35 %."""
+    """SSI on the MuJoCo turbulence record at the wing's cruise (25 m/s, unsteady theory):
+    first torsion within 3 % of the run's 4 + 8 design model (the issue's bound) and within
+    1.5 % of MuJoCo's own linearisation (8 segments), the independent reference: the
+    statistical error of omega from 60 s is about sqrt(zeta / (omega T)) = sqrt(0.053 /
+    (28 * 60)) ~ 0.6 %. zeta is printed, not checked (its statistical error is
+    ~1/sqrt(zeta omega T) ~ 25 %)."""
     from avc_mj.analysis.stability import mujoco_eigs
     from avc_mj.config.wing import load_wing
 
     result = _identify(uav_run, "open_loop")
     assert result["method"] == "ssi"
     row = _first(result, "torsion")
-    lam = mujoco_eigs(load_wing(WINGS / "thesis_uav_wing.toml"), 12.0, segments=8)
+    wing = load_wing(WINGS / "thesis_uav_wing.toml")
+    lam = mujoco_eigs(wing, wing.aero.speed_m_s, segments=8)
     lam = lam[lam.imag > 0.0]
     mj = lam[np.argmin(np.abs(np.abs(lam) - row["omega_rad_s"]))]
     d_mj = (row["omega_rad_s"] - abs(mj)) / abs(mj)
@@ -371,19 +374,21 @@ def test_uav_dryden_torsion_against_both_models(uav_run):
         f"linearisation {abs(mj):.3f}/{-mj.real / abs(mj):.4f} ({100 * d_mj:+.2f} %)"
     )
     assert abs(row["omega_rel_diff"]) < 0.03
-    assert abs(d_mj) < 0.005
+    assert abs(d_mj) < 0.015
 
 
 @pytest.mark.xfail(
     strict=True,
-    reason="issue 15 shortfall: the UAV's first bending mode is aerodynamically damped to "
-    "zeta = 0.76; 60 s of output-only turbulence data do not give a stable estimate of it "
+    reason="issue 15 shortfall: at 25 m/s (unsteady) the UAV's first bending mode is "
+    "aerodynamically damped to zeta = 0.78 (11.1 rad/s); 60 s of output-only turbulence "
+    "data do not give a stable estimate of it "
     "(docs/identification.md, 'What falls short')",
 )
 def test_uav_dryden_first_bending_from_output_only_record(uav_run):
     row = idt.first_of_kind(_identify(uav_run, "open_loop")["modes"], "bending")
     assert row is not None and row["model_omega_rad_s"] is not None
-    assert abs(row["omega_rad_s"] - 3.207) / 3.207 < 0.03
+    ref = row["model_omega_rad_s"]
+    assert abs(row["omega_rad_s"] - ref) / ref < 0.03 and row["damping_ratio"] > 0.5
 
 
 def test_uav_modal_record_ssi_within_issue_bounds():

@@ -159,7 +159,11 @@ def test_run_starts_from_trim_with_a_steady_load(tmp_path):
     the run is the perturbation about trim (thesis Sections 3.5, 4.1)."""
     text = (DATA / "short_gust.toml").read_text()
     text = text.replace('wing = "../../', f'wing = "{DATA.parent.parent}/')
-    text = text.replace("[gust]", "[wing_overrides]\naero = { root_incidence_deg = 1.0 }\n\n[g]")
+    text = text.replace(
+        "[gust]",
+        "[wing_overrides]\naero = { root_incidence_deg = 1.0, speed_m_s = 12.0, "
+        'theory = "quasi_steady" }\n\n[g]',
+    )
     text = text.replace("[g]\ntype", "[ignored]\ntype")
     text = text.split("[ignored]")[0] + "[outputs]" + text.split("[outputs]")[1]
     # an LQR regulates the perturbation: at trim it must command nothing

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -25,6 +26,8 @@ segments = 8
 [flight]
 aero = true
 speed_m_s = {speed}
+[wing_overrides.aero]
+theory = "quasi_steady"        # these cases sit around the quasi-steady flutter (14.4 m/s)
 {excitation}
 [[variants]]
 name = "open_loop"
@@ -113,10 +116,11 @@ def test_spectral_step_is_stable_accurate_and_divides_the_periods(tmp_path) -> N
     from avc_mj.mj.integrator import spectral_radius, spectral_timestep
 
     wing = load_wing(WING)
+    aero = dataclasses.replace(wing.aero, theory="quasi_steady", speed_m_s=12.0)
     wm = build_wing(wing, 32)
     d = mujoco.MjData(wm.model)
     mujoco.mj_forward(wm.model, d)
-    with installed(AeroCallback(wm, wing.aero)):
+    with installed(AeroCallback(wm, aero)):
         dt, limit = spectral_timestep(
             wm.model, d, periods_s=(0.005, 0.002), omega_retained_rad_s=99.6
         )

@@ -21,6 +21,7 @@ import numpy as np
 
 from avc_mj.controllers import LQR, PPF, KalmanNoise, LQRWeights, PiezoDamping
 from avc_mj.controllers.base import ControllerError, parse_modal_plant
+from avc_mj.controllers.closed_loop import sampled_loop_eigenvalues
 from avc_mj.controllers.combine import Sum
 from avc_mj.controllers.rate_feedback import RateFeedback
 from avc_mj.core.errors import ConfigError
@@ -105,7 +106,10 @@ def _ppf(settings: ControllerSettings, design: ModalModel, plant: control.StateS
 
 def linear_eigenvalues(controller: object, plant: control.StateSpace) -> dict[str, list]:
     """Open- and closed-loop eigenvalues of the design model (continuous, no saturation,
-    no sampling): the analogue of thesis Table 4.3."""
+    no sampling): the analogue of thesis Table 4.3. With a Kalman filter in the loop the
+    closed loop is the sampled one (plant, filter and law at the control period, as run),
+    given as continuous-time equivalents ln z / T
+    (:func:`~avc_mj.controllers.closed_loop.sampled_loop_eigenvalues`)."""
     parts = parse_modal_plant(plant)
     A = parts.A
     out = {"open_loop": _sorted(np.linalg.eigvals(A))}
@@ -117,6 +121,9 @@ def linear_eigenvalues(controller: object, plant: control.StateSpace) -> dict[st
     gain_of = getattr(controller, "state_feedback", None)  # any callable with period_s may run
     F = gain_of(parts.n_states) if gain_of is not None else None
     if F is None:
+        sampled = sampled_loop_eigenvalues(plant, controller) if gain_of is not None else None
+        if sampled is not None:
+            out["closed_loop"] = _sorted(sampled)
         return out
     out["closed_loop"] = _sorted(np.linalg.eigvals(A - parts.B_v @ F))
     return out

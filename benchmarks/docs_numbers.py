@@ -1,0 +1,317 @@
+"""Regenerate the numbers the docs quote from the runs that produce them (issue 16).
+
+Every generated table or value in ``README.md`` and ``docs/*.md`` sits between
+``<!-- numbers:NAME -->`` and ``<!-- /numbers:NAME -->``; this script recomputes block NAME
+by running the shipped scenario or command it comes from and rewrites the text between the
+markers. ``--check`` rewrites nothing and exits 1 when a block differs (a drifted number);
+``tests/test_docs_numbers.py`` runs the cheap blocks the same way.
+
+    python benchmarks/docs_numbers.py                 # regenerate every block (a few minutes)
+    python benchmarks/docs_numbers.py --check         # exit 1 on drift
+    python benchmarks/docs_numbers.py --only uav-eigs beam-tip-impact
+    python benchmarks/docs_numbers.py --cheap --check # what the tests check (under a minute)
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import io
+import json
+import re
+import subprocess
+import sys
+import tempfile
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+from avc_mj.cli.main import main as cli
+from avc_mj.runs.scenario import load_scenario
+
+REPO = Path(__file__).resolve().parent.parent
+SCEN = REPO / "scenarios"
+UAV_WING = SCEN / "wings" / "thesis_uav_wing.toml"
+
+
+@dataclass(frozen=True)
+class Block:
+    """One generated block: its file, its generator, and whether the tests recompute it."""
+
+    name: str
+    file: str
+    make: Callable[[], str]
+    cheap: bool
+
+
+def _cli_json(args: list[str]) -> object:
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(io.StringIO()):
+        code = cli(args)
+    if code != 0:
+        raise RuntimeError(f"avc-mj {' '.join(args)} exited {code}")
+    return json.loads(out.getvalue())
+
+
+def _cruise() -> float:
+    sc = load_scenario(SCEN / "uav_gust_1cos.toml")
+    return sc.wing_for(sc.variants[0]).aero.speed_m_s
+
+
+# ---------------------------------------------------------------- README scenario table
+def readme_scenarios() -> str:
+    """The README's scenario table, with each wing scenario's flight speed and theory."""
+
+    def flight(name: str) -> str:
+        aero = (lambda s: s.wing_for(s.variants[0]))(load_scenario(SCEN / name)).aero
+        return f"{aero.speed_m_s:g} m/s ({aero.theory.replace('_', '-')} theory)"
+
+    rows = [
+        ("`demo_aircraft.toml`", "what `make demo` runs: the whole UAV in free flight, 1-cos "
+         "gust, open loop / piezo damping / LQR / LQR + piezo"),
+        ("`uav_aircraft_gust.toml`, `uav_aircraft_antisymmetric.toml`, "
+         "`uav_aircraft_dryden.toml`", "thesis ch. 4 on the whole aircraft "
+         "(docs/aircraft_study.md)"),
+        ("`demo.toml`", f"the clamped UAV half-wing at {flight('demo.toml')}, 1-cos gust, "
+         "open loop vs LQR + piezo damping"),
+        ("`beam_tip_impact.toml`", "thesis ch. 2: steel beam, one patch at 9°, tip force held "
+         "until 0.01 s; free vs piezo damping vs PPF vs LQR"),
+        ("`beam_angle_sweep.toml`", "the same with the patch at 3°, 6°, 9° under the same "
+         "collocated rate feedback (`beam_angle_optimum.py` sweeps further)"),
+        ("`uav_gust_1cos.toml`", f"thesis ch. 4: UAV half-wing (32 segments) at "
+         f"{flight('uav_gust_1cos.toml')} in a 1-cos gust; open loop vs piezo damping vs "
+         "LQR + piezo damping"),
+        ("`uav_dryden.toml`", f"the same wing at {flight('uav_dryden.toml')} in Dryden "
+         "turbulence (seeded)"),
+        ("`uav_closed_loop_eigs.py`", "open- vs closed-loop eigenvalues of the UAV design "
+         "model (thesis Table 4.3's analogue)"),
+        ("`slewing/slew_90deg.toml`", "the second seed's slewing active beam: 90° slew, "
+         "sliding mode ± PPF ± counteraction (`avc-mj slew run`, docs/slewing.md)"),
+        ("`campaigns/uav_wing_gust_1000.toml`", "1000 gust cases and a loads envelope "
+         "(`avc-mj campaign`, docs/campaigns.md)"),
+        ("`aircraft/*.toml`", "aircraft files: `avc-mj trim`, `avc-mj modes`, "
+         "`avc-mj compare` on them (docs/aircraft.md)"),
+    ]  # fmt: skip
+    return "\n".join(["| file | what |", "|---|---|", *(f"| {a} | {b} |" for a, b in rows)])
+
+
+# ---------------------------------------------------------------- stability of the UAV wing
+def _stability(model: str, theory: str, method: str = "eig") -> dict:
+    args = ["stability", str(UAV_WING), "--model", model, "--theory", theory, "--json"]
+    args += ["--speeds", "5:60:2.5", "--resolution", "0.001", "--method", method]
+    return _cli_json(args)[model]
+
+
+def _stability_rows(cases: list[tuple[str, str, str, str]]) -> str:
+    v = _cruise()
+    lines = [
+        f"| theory | model | divergence m/s | flutter m/s | ω rad/s | k | margin at {v:g} m/s |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for label, model, theory, method in cases:
+        r = _stability(model, theory, method)
+        vf, vd = r["flutter_speed_m_s"], r["divergence_speed_m_s"]
+        k = r["flutter_reduced_frequency"]
+        lines.append(
+            f"| {theory.replace('_', '-')} | {label} | {vd:.2f} | {vf:.2f} | "
+            f"{r['flutter_omega_rad_s']:.2f} | {k:.3f} | {vf / v:.2f} |"
+        )
+    return "\n".join(lines)
+
+
+def stability_modal() -> str:
+    """The thesis UAV wing's flutter and divergence, modal model (8 + 20 modes)."""
+    return _stability_rows(
+        [
+            ("modal 8 + 20, eigenvalues", "modal", "quasi_steady", "eig"),
+            ("modal 8 + 20, eigenvalues (Jones lag)", "modal", "unsteady", "eig"),
+            ("modal 8 + 20, p-k exact Theodorsen", "modal", "unsteady", "pk"),
+        ]
+    )
+
+
+def stability_mujoco() -> str:
+    """The same from the MuJoCo linearisation (the wing file's 32 segments)."""
+    return _stability_rows(
+        [
+            ("MuJoCo 32 segments", "mujoco", "quasi_steady", "eig"),
+            ("MuJoCo 32 segments", "mujoco", "unsteady", "eig"),
+        ]
+    )
+
+
+# ---------------------------------------------------------------- the UAV wing's controllers
+def _least_damped(lam: list[complex], n: int) -> list[complex]:
+    osc = [z for z in lam if z.imag > 1e-9 * max(abs(z), 1.0)]
+    return sorted(osc, key=lambda z: -z.real / abs(z))[:n]
+
+
+def uav_eigs() -> str:
+    """Open vs closed loop on the design model of ``uav_gust_1cos.toml`` (Table 4.3's analogue):
+    the slowest real root and the four least damped oscillatory pairs."""
+    from avc_mj.modal.aero import aeroelastic_state_space
+    from avc_mj.modal.model import ModalModel
+    from avc_mj.runs.control_setup import linear_eigenvalues, make_controller
+
+    sc = load_scenario(SCEN / "uav_gust_1cos.toml")
+    cols: dict[str, list[complex]] = {}
+    for var in sc.variants:
+        wing = sc.wing_for(var)
+        design = ModalModel(wing, sc.design_bending_modes, sc.design_torsion_modes)
+        plant = aeroelastic_state_space(design, wing.aero, sc.spanwise)
+        eig = linear_eigenvalues(make_controller(var.controller, design, plant), plant)
+        cols.setdefault("open loop", eig["open_loop"])
+        if "closed_loop" in eig:
+            cols[var.name.replace("+", " + ").replace("_", " ")] = eig["closed_loop"]
+    names = list(cols)
+    lines = ["| | " + " | ".join(names) + " |", "|---" * (len(names) + 1) + "|"]
+    lines.append(
+        "| max Re λ 1/s | " + " | ".join(f"{max(z.real for z in cols[n]):.3f}" for n in names)
+        + " |"
+    )  # fmt: skip
+    pairs = {n: _least_damped(cols[n], 4) for n in names}
+    for i in range(4):
+        cells = [f"{pairs[n][i].imag:.2f} rad/s, ζ {-pairs[n][i].real / abs(pairs[n][i]):.3f}"
+                 for n in names]  # fmt: skip
+        lines.append(f"| least damped pair {i + 1} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def uav_runs() -> str:
+    """Peaks (1-cos) and RMS (Dryden) of the shipped wing scenarios in MuJoCo."""
+    from avc_mj.runs.scenario_run import run_scenario
+
+    lines = [
+        "| scenario | variant | tip w m | tip θ rad | root M N·m | peak V | clipped calls |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    with tempfile.TemporaryDirectory() as tmp:
+        for name in ("demo.toml", "uav_gust_1cos.toml", "uav_dryden.toml"):
+            sc = replace(load_scenario(SCEN / name), rerun=False, plots=False)
+            res = run_scenario(sc, Path(tmp) / name, progress=False)
+            stat = "rms" if (sc.gust or {}).get("type", "").startswith("dryden") else "peak"
+            for var, m in res.summary["variants"].items():
+                lines.append(
+                    f"| `{name}` ({stat}) | {var} | {m['tip_w_m'][stat]:.3f} | "
+                    f"{m['tip_theta_rad'][stat]:.4f} | {m['root_bending_nm'][stat]:.0f} | "
+                    f"{m['voltage']['peak_v']:.0f} | {m['clipped_calls']} |"
+                )
+    return "\n".join(lines)
+
+
+# ---------------------------------------------------------------- the thesis beam
+def beam_tip_impact() -> str:
+    """``beam_tip_impact.toml`` in MuJoCo: peaks from the run, ζ from ``avc-mj identify``
+    (multi-channel ERA matched to the closed-loop model's modes)."""
+    from avc_mj.runs.scenario_run import run_scenario
+
+    labels = {
+        "free": "free",
+        "piezo_damping": "piezo damping, ψ = 20",
+        "ppf": "PPF on bending 1, 0.2 of its limit",
+        "lqr": "LQR (Bryson 0.1 mm, 0.1 mrad, 1800 V)",
+    }
+    sc = replace(load_scenario(SCEN / "beam_tip_impact.toml"), rerun=False, plots=False)
+    with tempfile.TemporaryDirectory() as tmp:
+        res = run_scenario(sc, Path(tmp) / "beam", progress=False)
+        ident = {e["variant"]: e for e in _cli_json(["identify", str(res.out_dir), "--json"])}
+    lines = [
+        "| variant | peak tip w | peak tip θ | ζ_bend | ζ_tors | peak V |",
+        "|---|---|---|---|---|---|",
+    ]
+    for var, m in res.summary["variants"].items():
+        zeta = {}
+        for kind in ("bending", "torsion"):
+            modes = [x for x in ident[var]["modes"] if x["kind"] == kind]
+            zeta[kind] = min(modes, key=lambda x: x["omega_rad_s"])["damping_ratio"]
+        lines.append(
+            f"| {labels.get(var, var)} | {m['tip_w_m']['peak'] * 1e3:.3f} mm | "
+            f"{m['tip_theta_rad']['peak'] * 1e3:.3f} mrad | {zeta['bending']:.4f} | "
+            f"{zeta['torsion']:.4f} | {m['voltage']['peak_v']:.0f} |"
+        )
+    return "\n".join(lines)
+
+
+def beam_angles() -> str:
+    """``python scenarios/beam_angle_optimum.py`` as the docs' table."""
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "angles.json"
+        subprocess.run(
+            [sys.executable, str(SCEN / "beam_angle_optimum.py"), "--json", str(out),
+             "--out", str(Path(tmp) / "runs")],
+            check=True, capture_output=True,
+        )  # fmt: skip
+        d = json.loads(out.read_text())
+    z0b, z0t = d["free"]["zeta_bending"], d["free"]["zeta_torsion"]
+    best = max(r["J"] for r in d["rows"])
+    lines = [
+        "| β | ζ_bend | ζ_tors | ζ_bend/free | ζ_tors/free | J = min | peak V |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for r in d["rows"]:
+        j = f"**{r['J']:.2f}**" if r["J"] == best else f"{r['J']:.2f}"
+        lines.append(
+            f"| {r['angle_deg']:g}° | {r['zeta_bending']:.4f} | {r['zeta_torsion']:.4f} | "
+            f"{r['zeta_bending'] / z0b:.2f} | {r['zeta_torsion'] / z0t:.2f} | {j} | "
+            f"{r['peak_voltage_v']:.0f} |"
+        )
+    return "\n".join(lines)
+
+
+BLOCKS = (
+    Block("readme-scenarios", "README.md", readme_scenarios, cheap=True),
+    Block("stability-uav-modal", "docs/stability.md", stability_modal, cheap=True),
+    Block("stability-uav-mujoco", "docs/stability.md", stability_mujoco, cheap=False),
+    Block("uav-eigs", "docs/control.md", uav_eigs, cheap=True),
+    Block("uav-runs", "docs/control.md", uav_runs, cheap=False),
+    Block("beam-tip-impact", "docs/control.md", beam_tip_impact, cheap=True),
+    Block("beam-angles", "docs/control.md", beam_angles, cheap=False),
+)
+
+
+def _pattern(name: str) -> re.Pattern[str]:
+    return re.compile(rf"(<!-- numbers:{re.escape(name)} -->\n)(.*?)(\n<!-- /numbers:{name} -->)",
+                      re.S)  # fmt: skip
+
+
+def quoted(block: Block) -> str:
+    """The text between the block's markers in its file (raises if the markers are gone)."""
+    text = (REPO / block.file).read_text(encoding="utf-8")
+    m = _pattern(block.name).search(text)
+    if m is None:
+        raise LookupError(f"{block.file} has no <!-- numbers:{block.name} --> block")
+    return m.group(2)
+
+
+def write(block: Block, body: str) -> None:
+    """Replace the block's text in its file by ``body``."""
+    path = REPO / block.file
+    text = path.read_text(encoding="utf-8")
+    quoted(block)
+    path.write_text(_pattern(block.name).sub(lambda m: m.group(1) + body + m.group(3), text))
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--check", action="store_true", help="compare only; exit 1 on drift")
+    ap.add_argument("--cheap", action="store_true", help="only the blocks the tests check")
+    ap.add_argument("--only", nargs="*", default=None, help="block names")
+    args = ap.parse_args(argv)
+    chosen = [b for b in BLOCKS if (args.only is None or b.name in args.only)]
+    chosen = [b for b in chosen if b.cheap or not args.cheap]
+    drift = 0
+    for b in chosen:
+        body = b.make()
+        if body == quoted(b):
+            print(f"{b.name:22} {b.file}: unchanged")
+        elif args.check:
+            drift += 1
+            print(f"{b.name:22} {b.file}: DRIFTED\n--- quoted\n{quoted(b)}\n+++ now\n{body}")
+        else:
+            write(b, body)
+            print(f"{b.name:22} {b.file}: rewritten")
+    return 1 if drift else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
