@@ -140,6 +140,64 @@ def stability_mujoco() -> str:
     )
 
 
+def _wing_variant(path: Path, drop_patches: bool = False, cd0: float | None = None):
+    from avc_mj.config.tomlcheck import load_toml
+    from avc_mj.config.wing import wing_from_dict
+
+    data = load_toml(path)
+    if drop_patches:
+        del data["patches"]
+    if cd0 is not None:
+        data["aero"]["cd0"] = cd0
+    return wing_from_dict(data, source=str(path))
+
+
+def stability_results() -> str:
+    """The quasi-steady results table: thesis UAV, Goland, and the uniform UAV against the
+    closed-form torsional divergence q_D = π² GJ / (4 e c a L²)."""
+    import math
+
+    from avc_mj.analysis.stability import analyze
+
+    uav_speeds = [5.0 + 2.5 * i for i in range(23)]
+
+    def crit(wing, model, speeds=None, **opt) -> tuple[str, str, str, float]:
+        r = analyze(wing, speeds, model, 1e-3, theory="quasi_steady", **opt)
+        d = "" if r.divergence is None else f"{r.divergence.speed_m_s:.2f}"
+        f = "" if r.flutter is None else f"{r.flutter.speed_m_s:.3f}"
+        w = "" if r.flutter is None else f"{r.flutter.omega_rad_s:.2f}"
+        return d, f, w, float("nan") if r.divergence is None else r.divergence.speed_m_s
+
+    uav = _wing_variant(UAV_WING)
+    goland = _wing_variant(SCEN / "wings" / "goland_wing.toml")
+    uniform = _wing_variant(UAV_WING, drop_patches=True, cd0=0.0)
+    a = uniform.aero
+    s = uniform.structure.sections[0]
+    e_c = (s.elastic_axis_chord - a.aero_center_chord) * s.chord_m
+    span = uniform.structure.span_m
+    q_d = math.pi**2 * s.gj_nm2 / (4 * e_c * s.chord_m * a.lift_slope_per_rad * span**2)
+    v_d = math.sqrt(2 * q_d / a.rho_kg_m3)
+    rows = [
+        ("thesis UAV (`thesis_uav_wing.toml --theory quasi_steady`)", "modal, 8 + 20 modes",
+         crit(uav, "modal", uav_speeds)),
+        ("", "MuJoCo, 32 segments", crit(uav, "mujoco", uav_speeds, segments=32)),
+        ("", "MuJoCo, 32 segments, `cd0 = 0`",
+         crit(_wing_variant(UAV_WING, cd0=0.0), "mujoco", uav_speeds, segments=32)),
+        ("Goland (`goland_wing.toml`)", "modal, 8 + 20 modes", crit(goland, "modal")),
+        ("", "MuJoCo, 16 segments", crit(goland, "mujoco", segments=16)),
+    ]  # fmt: skip
+    um = crit(uniform, "modal", uav_speeds)
+    uj = crit(uniform, "mujoco", uav_speeds, segments=16)
+    lines = [
+        "| wing | model | divergence m/s | flutter m/s | flutter ω rad/s |",
+        "|---|---|---|---|---|",
+        *(f"| {w} | {m} | {d} | {f} | {o} |".replace("|  |", "| |") for w, m, (d, f, o, _) in rows),
+        f"| uniform UAV (no patches, `cd0 = 0`) | closed form | {v_d:.3f} | | |",
+        f"| | modal / MuJoCo 16 segments | {um[3]:.3f} / {uj[3]:.3f} | {um[1]} / {uj[1]} | |",
+    ]
+    return "\n".join(lines)
+
+
 # ---------------------------------------------------------------- the UAV wing's controllers
 def _least_damped(lam: list[complex], n: int) -> list[complex]:
     osc = [z for z in lam if z.imag > 1e-9 * max(abs(z), 1.0)]
@@ -200,9 +258,27 @@ def uav_runs() -> str:
 
 
 # ---------------------------------------------------------------- the thesis beam
+ZETA_KINDS = ("bending", "torsion")
+
+
+def _beam_zeta(kind: str, summary_mode: dict, ident: dict) -> str:
+    """The run summary's ζ (single-channel ERA with a least-squares cross-check); where the
+    two disagreed, the ζ of ``avc-mj identify`` (multi-channel ERA, matched to the
+    closed-loop model) of the same family nearest in frequency, marked *; if identify finds
+    none of that family, the summary's value marked †."""
+    z = summary_mode["damping_ratio"]
+    if summary_mode.get("cross_check_agreed", True):
+        return f"{z:.4f}"
+    modes = [x for x in ident["modes"] if x["kind"] == kind]
+    w = summary_mode["omega_rad_s"]
+    if not modes:
+        return f"{z:.4f}†"
+    best = min(modes, key=lambda x: abs(x["omega_rad_s"] - w) / w)
+    return f"{best['damping_ratio']:.4f}*"
+
+
 def beam_tip_impact() -> str:
-    """``beam_tip_impact.toml`` in MuJoCo: peaks from the run, ζ from ``avc-mj identify``
-    (multi-channel ERA matched to the closed-loop model's modes)."""
+    """``beam_tip_impact.toml`` in MuJoCo: peaks and ζ from the run (see :func:`_beam_zeta`)."""
     from avc_mj.runs.scenario_run import run_scenario
 
     labels = {
@@ -220,14 +296,11 @@ def beam_tip_impact() -> str:
         "|---|---|---|---|---|---|",
     ]
     for var, m in res.summary["variants"].items():
-        zeta = {}
-        for kind in ("bending", "torsion"):
-            modes = [x for x in ident[var]["modes"] if x["kind"] == kind]
-            zeta[kind] = min(modes, key=lambda x: x["omega_rad_s"])["damping_ratio"]
+        zeta = {kind: _beam_zeta(kind, m["identified"][kind], ident[var]) for kind in ZETA_KINDS}
         lines.append(
             f"| {labels.get(var, var)} | {m['tip_w_m']['peak'] * 1e3:.3f} mm | "
-            f"{m['tip_theta_rad']['peak'] * 1e3:.3f} mrad | {zeta['bending']:.4f} | "
-            f"{zeta['torsion']:.4f} | {m['voltage']['peak_v']:.0f} |"
+            f"{m['tip_theta_rad']['peak'] * 1e3:.3f} mrad | {zeta['bending']} | "
+            f"{zeta['torsion']} | {m['voltage']['peak_v']:.0f} |"
         )
     return "\n".join(lines)
 
@@ -262,6 +335,7 @@ BLOCKS = (
     Block("readme-scenarios", "README.md", readme_scenarios, cheap=True),
     Block("stability-uav-modal", "docs/stability.md", stability_modal, cheap=True),
     Block("stability-uav-mujoco", "docs/stability.md", stability_mujoco, cheap=False),
+    Block("stability-results", "docs/stability.md", stability_results, cheap=False),
     Block("uav-eigs", "docs/control.md", uav_eigs, cheap=True),
     Block("uav-runs", "docs/control.md", uav_runs, cheap=False),
     Block("beam-tip-impact", "docs/control.md", beam_tip_impact, cheap=True),

@@ -1,8 +1,9 @@
 """Open- vs closed-loop eigenvalues of the thesis UAV wing (the analogue of thesis Table 4.3).
 
 Designs the controllers of ``uav_gust_1cos.toml`` on its linear aeroelastic design model
-(2 bending + 2 torsion modes at 12 m/s) and prints the eigenvalues with their damping
-ratios (continuous time, no saturation, no sampling).
+(2 bending + 2 torsion modes at the wing file's 25 m/s, unsteady) and prints the eigenvalues
+with their damping ratios (continuous time, no saturation, no sampling; with a Kalman filter
+in the loop: the sampled loop at the control period, as ln z / T).
 
     python scenarios/uav_closed_loop_eigs.py [SCENARIO.toml]
 """

@@ -1,11 +1,15 @@
-"""Numbers quoted in the README come from a run, and fail here when they drift (issue 16
-item 23): the caption of docs/demo.png is checked against `avc-mj demo` itself, to the
-digits it prints."""
+"""Numbers quoted in the README and docs come from a run, and fail here when they drift
+(issue 16 item 23): the caption of docs/demo.png is checked against `avc-mj demo` itself, to
+the digits it prints; the blocks `benchmarks/docs_numbers.py` generates (between
+`<!-- numbers:NAME -->` markers) are recomputed, the cheap ones here, and must equal the
+text the docs quote."""
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import re
+import shutil
 from pathlib import Path
 
 import pytest
@@ -13,6 +17,18 @@ import pytest
 from avc_mj.cli.main import main
 
 REPO = Path(__file__).resolve().parent.parent
+
+
+def _load_numbers():
+    spec = importlib.util.spec_from_file_location(
+        "docs_numbers", REPO / "benchmarks" / "docs_numbers.py"
+    )
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+numbers = _load_numbers()
 
 
 @pytest.fixture(scope="module")
@@ -51,3 +67,27 @@ def test_readme_caption_matches_the_demo(demo_summary) -> None:
     m_open, m_ctrl = _quoted(r"root bending moment (\d+) → (\d+) N·m")
     assert round(stats["open_loop"]["root_M_right_nm"]["peak"]) == m_open
     assert round(stats["lqr_piezo"]["root_M_right_nm"]["peak"]) == m_ctrl
+
+
+@pytest.mark.parametrize("block", [b for b in numbers.BLOCKS if b.cheap], ids=lambda b: b.name)
+def test_docs_block_matches_its_run(block) -> None:
+    """The quoted block, character for character, is what its run prints now."""
+    assert block.make() == numbers.quoted(block)
+
+
+def test_every_block_has_its_markers() -> None:
+    for block in numbers.BLOCKS:
+        assert numbers.quoted(block).strip(), block.name
+
+
+def test_a_changed_number_fails_the_check(tmp_path, monkeypatch) -> None:
+    """--check exits 0 on the shipped README and 1 once one quoted speed is changed."""
+    shutil.copy(REPO / "README.md", tmp_path / "README.md")
+    monkeypatch.setattr(numbers, "REPO", tmp_path)
+    assert numbers.main(["--check", "--only", "readme-scenarios"]) == 0
+    text = (tmp_path / "README.md").read_text(encoding="utf-8")
+    speed = numbers.readme_scenarios().split("half-wing at ")[1].split(" m/s")[0]
+    changed = text.replace(f"half-wing at {speed} m/s", f"half-wing at {float(speed) + 1:g} m/s")
+    assert changed != text
+    (tmp_path / "README.md").write_text(changed, encoding="utf-8")
+    assert numbers.main(["--check", "--only", "readme-scenarios"]) == 1
