@@ -96,9 +96,13 @@ def readme_scenarios() -> str:
 
 
 # ---------------------------------------------------------------- stability of the UAV wing
+#: the sweep of each row; p-k (slow) only around the unsteady flutter point
+SWEEP = {"eig": "5:60:2.5", "pk": "25:45:2.5"}
+
+
 def _stability(model: str, theory: str, method: str = "eig") -> dict:
     args = ["stability", str(UAV_WING), "--model", model, "--theory", theory, "--json"]
-    args += ["--speeds", "5:60:2.5", "--resolution", "0.001", "--method", method]
+    args += ["--speeds", SWEEP[method], "--resolution", "0.001", "--method", method]
     return _cli_json(args)[model]
 
 
@@ -125,15 +129,15 @@ def stability_modal() -> str:
         [
             ("modal 8 + 20, eigenvalues", "modal", "quasi_steady", "eig"),
             ("modal 8 + 20, eigenvalues (Jones lag)", "modal", "unsteady", "eig"),
-            ("modal 8 + 20, p-k exact Theodorsen", "modal", "unsteady", "pk"),
         ]
     )
 
 
 def stability_mujoco() -> str:
-    """The same from the MuJoCo linearisation (the wing file's 32 segments)."""
+    """The same by p-k and from the MuJoCo linearisation (the wing file's 32 segments)."""
     return _stability_rows(
         [
+            ("modal 8 + 20, p-k exact Theodorsen", "modal", "unsteady", "pk"),
             ("MuJoCo 32 segments", "mujoco", "quasi_steady", "eig"),
             ("MuJoCo 32 segments", "mujoco", "unsteady", "eig"),
         ]
@@ -334,7 +338,7 @@ def beam_angles() -> str:
 BLOCKS = (
     Block("readme-scenarios", "README.md", readme_scenarios, cheap=True),
     Block("stability-uav-modal", "docs/stability.md", stability_modal, cheap=True),
-    Block("stability-uav-mujoco", "docs/stability.md", stability_mujoco, cheap=False),
+    Block("stability-uav-slow", "docs/stability.md", stability_mujoco, cheap=False),
     Block("stability-results", "docs/stability.md", stability_results, cheap=False),
     Block("uav-eigs", "docs/control.md", uav_eigs, cheap=True),
     Block("uav-runs", "docs/control.md", uav_runs, cheap=False),

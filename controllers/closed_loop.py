@@ -63,18 +63,18 @@ def closed_loop(
     )
 
 
-def sampled_loop_eigenvalues(
+def sampled_loop_matrix(
     plant: control.StateSpace, controller: SampledController
 ) -> np.ndarray | None:
-    """Closed-loop eigenvalues of ``plant`` under a law with a Kalman filter in the loop,
-    sampled as it runs: ZOH at the law's period, the filter's measurement update
+    """One-period map of ``plant`` under a law with a Kalman filter in the loop, sampled as
+    it runs: ZOH at the law's period, the filter's measurement update
     (``x̂ = x̂⁻ + L (y − C x̂⁻ − D u)``), ``u = −K x̂ − G x`` with ``G`` the static gains of
     the other members of a :class:`~.combine.Sum` (piezo damping on exact modal rates).
 
-    The loop's state is ``[x, x̂⁻]`` (plant and the filter's prediction); the eigenvalues
-    ``z`` of its one-period map are returned as ``λ = ln z / period_s`` (continuous-time
-    equivalents, comparable with the open loop's). None when no member has a filter (use
-    ``A − B_V F`` then) or a member is dynamic in another way (PPF).
+    The loop's state is ``z = [x, x̂⁻]`` (plant, in the order of
+    :func:`~.base.parse_modal_plant`, and the filter's prediction), ``z⁺ = Φ z``. None when
+    no member has a filter (use ``A − B_V F`` then) or a member is dynamic in another way
+    (PPF).
     """
     from .combine import Sum
     from .lqr import LQR
@@ -97,10 +97,20 @@ def sampled_loop_eigenvalues(
     kf = lqr.kalman
     a_d, b_d, c_s, l_c, k = kf.A_d, kf.B_d, kf.C, kf.L_current, lqr.K
     lc = l_c @ c_s
-    # x̂ = (I − L C) p + L C x;  u = −K x̂ − G x
+    # x̂ = (I − L C) x̂⁻ + L C x;  u = −K x̂ − G x;  x⁺ = A x + B u;  x̂⁻⁺ = A x̂ + B u
     u_x = -(k @ lc + gain)
     u_p = -k @ (np.eye(n) - lc)
     top = np.hstack([a_d + b_d @ u_x, b_d @ u_p])
     bottom = np.hstack([a_d @ lc + b_d @ u_x, a_d @ (np.eye(n) - lc) + b_d @ u_p])
-    z = np.linalg.eigvals(np.vstack([top, bottom]))
-    return np.log(z.astype(complex)) / kf.period_s
+    return np.vstack([top, bottom])
+
+
+def sampled_loop_eigenvalues(
+    plant: control.StateSpace, controller: SampledController
+) -> np.ndarray | None:
+    """Eigenvalues z of :func:`sampled_loop_matrix` as ``λ = ln z / period_s``
+    (continuous-time equivalents, comparable with the open loop's); None as there."""
+    phi = sampled_loop_matrix(plant, controller)
+    if phi is None:
+        return None
+    return np.log(np.linalg.eigvals(phi).astype(complex)) / controller.period_s

@@ -12,7 +12,8 @@ import numpy as np
 from avc_mj.runs.scenario import load_scenario
 from avc_mj.runs.scenario_run import run_scenario
 
-WING = Path(__file__).resolve().parent.parent / "scenarios" / "wings" / "thesis_uav_wing.toml"
+SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
+WING = SCENARIOS / "wings" / "thesis_uav_wing.toml"
 
 
 def _scenario(tmp_path: Path, gust: bool, incidence_deg: float) -> Path:
@@ -55,3 +56,43 @@ def test_the_thesis_wing_flies_a_gust_at_25_m_s_with_lag_states(tmp_path) -> Non
     assert max(e["real"] for e in lam) < 0.0  # the unsteady design model is stable at 25 m/s
     assert len(lam) > 16  # q, qdot and the lag states of the 2 + 2-mode design model
     assert s["tip_w_m"]["peak"] > 0.0
+
+
+def test_sampled_loop_map_is_the_controllers_own_loop() -> None:
+    """The Kalman-filter loop of ``uav_gust_1cos``'s LQR + piezo damping, stepped with the
+    controller object itself on the ZOH design plant, follows Φᵏ z₀ of
+    ``sampled_loop_matrix`` to round-off (small state: no clipping), and its eigenvalues
+    all lie inside the unit circle."""
+    from avc_mj.controllers.base import parse_modal_plant
+    from avc_mj.controllers.closed_loop import sampled_loop_eigenvalues, sampled_loop_matrix
+    from avc_mj.modal.aero import aeroelastic_state_space
+    from avc_mj.modal.model import ModalModel
+    from avc_mj.runs.control_setup import make_controller
+
+    sc = load_scenario(SCENARIOS / "uav_gust_1cos.toml")
+    var = next(v for v in sc.variants if v.controller.kind == "lqr+piezo_damping")
+    wing = sc.wing_for(var)
+    design = ModalModel(wing, sc.design_bending_modes, sc.design_torsion_modes)
+    plant = aeroelastic_state_space(design, wing.aero, sc.spanwise)
+    ctrl = make_controller(var.controller, design, plant)
+    phi = sampled_loop_matrix(plant, ctrl)
+    kf = next(m for m in ctrl.members if getattr(m, "kalman", None) is not None).kalman
+    parts = parse_modal_plant(plant)
+    n = parts.n_states
+    x = 1e-4 * np.random.default_rng(0).standard_normal(n)
+    z = np.concatenate([x, np.zeros(n)])  # the filter starts from a zero estimate
+    u = np.zeros(parts.n_patches)
+    ctrl.reset()
+    err, clipped = 0.0, False
+    for k in range(400):
+        y = kf.C @ x + kf.D @ u
+        meas = {"sensor": y, "q": x[parts.q_rows], "qdot": x[parts.qdot_rows]}
+        u = ctrl(k * ctrl.period_s, meas)
+        clipped = clipped or ctrl.last_clip.any
+        x = kf.A_d @ x + kf.B_d @ u
+        z = phi @ z
+        err = max(err, float(np.max(np.abs(x - z[:n]))) / float(np.max(np.abs(z[:n]))))
+    assert not clipped
+    assert err < 1e-9
+    lam = sampled_loop_eigenvalues(plant, ctrl)
+    assert np.max(lam.real) < 0.0

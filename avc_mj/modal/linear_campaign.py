@@ -62,7 +62,20 @@ def aeroelastic_root_state_space(
     model: ModalModel, params: AeroParams, spanwise: SpanwiseDistribution | None = None
 ) -> control.StateSpace:
     """:func:`avc_mj.modal.aero.aeroelastic_state_space` with the root moment and torque by
-    force summation (aerodynamic loads included) and a ``root_S`` (shear, N) output."""
+    force summation (aerodynamic loads included) and a ``root_S`` (shear, N) output.
+
+    Quasi-steady theory only: the root rows of the unsteady model's lag, gust and
+    apparent-mass loads are not written yet (an unsteady ``params`` raises ArgumentError).
+    """
+    if params.theory != "quasi_steady":
+        from avc_mj.core.errors import ArgumentError
+
+        raise ArgumentError(
+            "params.theory",
+            params.theory,
+            "'quasi_steady': the linear screen's root loads by force summation have no "
+            "rows for the unsteady model's lag, gust and apparent-mass states yet",
+        )
     base = aeroelastic_state_space(model, params, spanwise)
     rq, rd, rg = aero_root_rows(model, params, spanwise)
     A, B = np.asarray(base.A), np.asarray(base.B)
