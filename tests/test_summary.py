@@ -29,7 +29,10 @@ def test_summary_embeds_inputs_versions_and_flight(tmp_path) -> None:
     wing = Path(s["inputs"]["wing_file"]["path"]).read_text(encoding="utf-8")
     assert s["inputs"]["wing_file"]["text"] == wing
     assert s["software"]["versions"]["mujoco"] == provenance.versions()["mujoco"]
-    assert s["flight"]["speed_m_s"] == pytest.approx(12.0) and s["flight"]["rho_kg_m3"] > 0
+    sc = load_scenario(path)
+    aero = sc.wing_for(sc.variants[0]).aero  # the wing file's flight condition
+    assert s["flight"]["speed_m_s"] == pytest.approx(aero.speed_m_s, rel=1e-12)
+    assert s["flight"]["rho_kg_m3"] == pytest.approx(aero.rho_kg_m3, rel=1e-12)
     assert s["model"]["segments"] == 8 and s["excitation"] == "discrete_gust"
     v = s["variants"]["open_loop"]
     assert v["timestep_s"] > 0 and v["integrator"]
