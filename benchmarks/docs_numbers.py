@@ -240,24 +240,30 @@ def uav_eigs() -> str:
 
 
 def uav_runs() -> str:
-    """Peaks (1-cos) and RMS (Dryden) of the shipped wing scenarios in MuJoCo."""
+    """Peaks (1-cos) and RMS (Dryden) of the shipped wing scenarios, in MuJoCo and on the
+    design model's state space (``avc-mj run --model modal``), the same controllers."""
     from avc_mj.runs.scenario_run import run_scenario
 
     lines = [
-        "| scenario | variant | tip w m | tip θ rad | root M N·m | peak V | clipped calls |",
-        "|---|---|---|---|---|---|---|",
+        "| scenario | model | variant | tip w m | tip θ rad | root M N·m | peak V | clipped |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     with tempfile.TemporaryDirectory() as tmp:
         for name in ("demo.toml", "uav_gust_1cos.toml", "uav_dryden.toml"):
             sc = replace(load_scenario(SCEN / name), rerun=False, plots=False)
-            res = run_scenario(sc, Path(tmp) / name, progress=False)
             stat = "rms" if (sc.gust or {}).get("type", "").startswith("dryden") else "peak"
-            for var, m in res.summary["variants"].items():
-                lines.append(
-                    f"| `{name}` ({stat}) | {var} | {m['tip_w_m'][stat]:.3f} | "
-                    f"{m['tip_theta_rad'][stat]:.4f} | {m['root_bending_nm'][stat]:.0f} | "
-                    f"{m['voltage']['peak_v']:.0f} | {m['clipped_calls']} |"
-                )
+            for model, label in (
+                ("mujoco", f"MuJoCo {sc.segments} seg."),
+                ("modal", "modal 2 + 2"),
+            ):
+                out = Path(tmp) / f"{name}-{model}"
+                res = run_scenario(sc, out, progress=False, model=model)
+                for var, m in res.summary["variants"].items():
+                    lines.append(
+                        f"| `{name}` ({stat}) | {label} | {var} | {m['tip_w_m'][stat]:.3f} | "
+                        f"{m['tip_theta_rad'][stat]:.4f} | {m['root_bending_nm'][stat]:.0f} | "
+                        f"{m['voltage']['peak_v']:.0f} | {m['clipped_calls']} |"
+                    )
     return "\n".join(lines)
 
 
