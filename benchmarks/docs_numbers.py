@@ -100,20 +100,26 @@ def readme_scenarios() -> str:
 SWEEP = {"eig": "5:60:2.5", "pk": "25:45:2.5"}
 
 
-def _stability(model: str, theory: str, method: str = "eig") -> dict:
+#: the campaign's lower altitude (scenarios/campaigns/uav_wing_gust_1000.toml), m
+CAMPAIGN_LOW_ALTITUDE_M = 19000.0
+
+
+def _stability(model: str, theory: str, method: str = "eig", altitude_m: float | None = None):
     args = ["stability", str(UAV_WING), "--model", model, "--theory", theory, "--json"]
     args += ["--speeds", SWEEP[method], "--resolution", "0.001", "--method", method]
+    if altitude_m is not None:
+        args += ["--altitude-m", f"{altitude_m:g}"]
     return _cli_json(args)[model]
 
 
-def _stability_rows(cases: list[tuple[str, str, str, str]]) -> str:
+def _stability_rows(cases: list[tuple]) -> str:
     v = _cruise()
     lines = [
         f"| theory | model | divergence m/s | flutter m/s | ω rad/s | k | margin at {v:g} m/s |",
         "|---|---|---|---|---|---|---|",
     ]
-    for label, model, theory, method in cases:
-        r = _stability(model, theory, method)
+    for label, model, theory, method, *altitude in cases:
+        r = _stability(model, theory, method, *altitude)
         vf, vd = r["flutter_speed_m_s"], r["divergence_speed_m_s"]
         k = r["flutter_reduced_frequency"]
         lines.append(
@@ -129,8 +135,10 @@ def stability_modal() -> str:
         [
             ("modal 8 + 20, eigenvalues", "modal", "quasi_steady", "eig"),
             ("modal 8 + 20, eigenvalues (Jones lag)", "modal", "unsteady", "eig"),
+            (f"modal 8 + 20, Jones lag, at {CAMPAIGN_LOW_ALTITUDE_M / 1e3:g} km (ISA)", "modal",
+             "unsteady", "eig", CAMPAIGN_LOW_ALTITUDE_M),
         ]
-    )
+    )  # fmt: skip
 
 
 def stability_mujoco() -> str:
