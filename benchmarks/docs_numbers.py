@@ -148,6 +148,13 @@ def stability_mujoco() -> str:
             ("modal 8 + 20, p-k exact Theodorsen", "modal", "unsteady", "pk"),
             ("MuJoCo 32 segments", "mujoco", "quasi_steady", "eig"),
             ("MuJoCo 32 segments", "mujoco", "unsteady", "eig"),
+            (
+                f"MuJoCo 32 segments, at {CAMPAIGN_LOW_ALTITUDE_M / 1e3:g} km (ISA)",
+                "mujoco",
+                "unsteady",
+                "eig",
+                CAMPAIGN_LOW_ALTITUDE_M,
+            ),
         ]
     )
 
