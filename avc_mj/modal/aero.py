@@ -60,7 +60,30 @@ def modal_aero(
     mask = params.aileron.coverage(_edges_of(s)) if params.aileron is not None else None
     steady = strip_loads_steady(params, chord, ea, mask)
     f0 = np.concatenate([phi @ (w * steady.lift_n_per_m), psi @ (w * steady.moment_nm_per_m)])
-    return ModalAero(-FK, -FD, gust, f0)
+    return ModalAero(-FK + drag_torsion_stiffness(model, params), -FD, gust, f0)
+
+
+def drag_torsion_stiffness(model: ModalModel, params: AeroParams) -> np.ndarray:
+    """Geometric stiffness of the steady drag's in-plane bending moment (n, n), added to K.
+
+    The drag d(s) (N/m, aft) bends the in-plane-rigid wing with the moment
+    M_z(s) = ∫_s^L d(σ) (σ − s) dσ. The flap axis turns with the section's twist, so a
+    twisted wing bent upward curves aft, x'' = −θ w'': the drag's potential is
+    V = ∫ d x ds = −∫ M_z θ w'' ds (integration by parts, x(0) = x'(0) = 0), the coupling of
+    lateral-torsional buckling (Vlasov). It lowers the thesis UAV wing's divergence speed by
+    4 % at cd0 = 0.01; the geometrically exact MuJoCo chain has it by construction, and the
+    two models agree to 0.01 % with it (docs/aerodynamics.md, "Drag and torsion").
+    """
+    s, w = model.quad.s_m, model.quad.weight_m
+    props = model.section_arrays(s)
+    drag = strip_loads_steady(params, props["chord_m"], props["elastic_axis_chord"]).drag_n_per_m
+    arm = np.clip(s[None, :] - s[:, None], 0.0, None)  # (σ − s)+ at station rows s, columns σ
+    m_z = arm @ (w * drag)
+    nb = model.nb
+    k = np.zeros((model.n, model.n))
+    k[:nb, nb:] = -(model.bending_shapes(s, 2) * (w * m_z)) @ model.torsion_shapes(s).T
+    k[nb:, :nb] = k[:nb, nb:].T
+    return k
 
 
 def _edges_of(s: np.ndarray) -> np.ndarray:
@@ -258,7 +281,7 @@ def unsteady_state_space(
     A0 = strips.direct_fraction
     m_tot = model.M + aero.m_added
     m_inv = np.linalg.inv(m_tot)
-    k_eff = model.K - A0 * aero.k_circ
+    k_eff = model.K - A0 * aero.k_circ + drag_torsion_stiffness(model, params)
     d_eff = model.D - aero.d_nc - A0 * aero.d_circ
     nx = 2 * n + n_lag * nz + n_gust * ng
     A = np.zeros((nx, nx))

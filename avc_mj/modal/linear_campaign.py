@@ -1,11 +1,12 @@
 """The fast linear path of a campaign: many gust cases of the modal model stepped together.
 
-Each flight condition (speed, density, patch angle, controller) gives one aeroelastic modal
-state space (:func:`aeroelastic_root_state_space`: the quasi-steady strip theory of
-:mod:`avc_mj.modal.aero`, root loads by force summation including the aerodynamic loads'
-own root moments); its exact zero-order-hold discretisation at ``dt_s`` steps every case
-of that condition at once, and all conditions at once through a batched matrix product
-(:func:`batch_envelope`). A static state-feedback controller (LQR on the modal-filter or
+Each flight condition (speed, density, patch angle, controller) gives one aeroelastic
+modal state space (:func:`aeroelastic_root_state_space`: quasi-steady or unsteady strip
+theory of :mod:`avc_mj.modal.aero`, root loads by force summation including the
+aerodynamic loads' own root moments); its exact zero-order-hold discretisation at
+``dt_s`` steps every case of that condition at once, and all conditions at once through a
+batched matrix product (:func:`batch_envelope`). A static state-feedback controller (LQR on
+the modal-filter or
 full state, piezo damping on q̇, their sum: ``V = −F x_design``) is closed at its own
 period with the voltage clip, as the MuJoCo loop does; x_design is the mass-weighted
 projection of the model's coordinates on the design modes (the continuous analogue of
@@ -25,9 +26,9 @@ import numpy as np
 
 from avc_mj.config.aero import AeroParams
 from avc_mj.controllers import signals as sig
-from avc_mj.modal.aero import aeroelastic_state_space
+from avc_mj.modal.aero import aeroelastic_state_space, unsteady_modal_aero
 from avc_mj.modal.model import ROOT_SHEAR, ModalModel
-from avc_mj.physics.aero import strip_loads_linear
+from avc_mj.physics.aero import strip_loads_linear, strip_loads_steady
 from avc_mj.physics.gusts import SpanwiseDistribution
 
 #: Output order of the linear envelope (record signal names of the MuJoCo side, plus shear).
@@ -55,7 +56,20 @@ def aero_root_rows(
     rd[:, nb:] = (lift * der.dlift_dtwist_rate) @ psi.T + (pitch * der.dmoment_dtwist_rate) @ psi.T
     f = (spanwise or SpanwiseDistribution("uniform")).factor(s / model.span_m)
     rg = lift @ (der.dlift_dgust * f) + pitch @ (der.dmoment_dgust * f)
-    return rq, rd, rg
+    return rq + drag_root_rows(model, params), rd, rg
+
+
+def drag_root_rows(model: ModalModel, params: AeroParams) -> np.ndarray:
+    """(3, n) root loads on q of the steady drag on the bent wing: the drag d(s) acting at
+    the height w(s) twists the root nose up by ∫ d w ds (torque row; the shear and flap
+    moment rows are zero). The geometrically exact MuJoCo chain has it by construction; on
+    the thesis UAV wing at 25 m/s it is 9 % of the root torque's static gust response."""
+    s, w = model.quad.s_m, model.quad.weight_m
+    props = model.section_arrays(s)
+    drag = strip_loads_steady(params, props["chord_m"], props["elastic_axis_chord"]).drag_n_per_m
+    rows = np.zeros((3, model.n))
+    rows[2, : model.nb] = model.bending_shapes(s) @ (w * drag)
+    return rows
 
 
 def aeroelastic_root_state_space(
@@ -64,22 +78,17 @@ def aeroelastic_root_state_space(
     """:func:`avc_mj.modal.aero.aeroelastic_state_space` with the root moment and torque by
     force summation (aerodynamic loads included) and a ``root_S`` (shear, N) output.
 
-    Quasi-steady theory only: the root rows of the unsteady model's lag, gust and
-    apparent-mass loads are not written yet (an unsteady ``params`` raises ArgumentError).
+    Both theories: for ``params.theory = "unsteady"`` the root rows also carry the lag and
+    gust states' circulatory lift, the non-circulatory loads and the apparent mass's
+    inertia (:func:`unsteady_root_rows`).
     """
-    if params.theory != "quasi_steady":
-        from avc_mj.core.errors import ArgumentError
-
-        raise ArgumentError(
-            "params.theory",
-            params.theory,
-            "'quasi_steady': the linear screen's root loads by force summation have no "
-            "rows for the unsteady model's lag, gust and apparent-mass states yet",
-        )
     base = aeroelastic_state_space(model, params, spanwise)
-    rq, rd, rg = aero_root_rows(model, params, spanwise)
     A, B = np.asarray(base.A), np.asarray(base.B)
-    rows_x, rows_u = model.root_rows_on_state(A, B, (-rq, -rd), input_root_rows=rg[:, None])
+    if params.unsteady:
+        rows_x, rows_u = unsteady_root_rows(model, params, base, spanwise)
+    else:
+        rq, rd, rg = aero_root_rows(model, params, spanwise)
+        rows_x, rows_u = model.root_rows_on_state(A, B, (-rq, -rd), input_root_rows=rg[:, None])
     C, D = np.asarray(base.C).copy(), np.asarray(base.D).copy()
     outs = list(base.output_labels)
     i_m, i_t = outs.index(sig.ROOT_MOMENT), outs.index(sig.ROOT_TORQUE)
@@ -94,6 +103,72 @@ def aeroelastic_root_state_space(
         outputs=outs + [ROOT_SHEAR],
         name=base.name,
     )
+
+
+def unsteady_root_rows(
+    model: ModalModel,
+    params: AeroParams,
+    ss: control.StateSpace,
+    spanwise: SpanwiseDistribution | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Root (shear, moment, torque) rows on the states and inputs of the unsteady modal
+    state space ``ss`` (:func:`avc_mj.modal.aero.unsteady_state_space`).
+
+    The same strip loads as its generalized forces, weighted by the rigid plunge, rotation
+    and twist instead of the shapes: the circulatory lift lc (A0 Q + Σ A_i β_i x_i +
+    Σ B_j γ_j x_gj) with its moment about the elastic axis, the non-circulatory loads on
+    θ̇, and the inertia of the structure and of the apparent mass on q̈ (the rows of
+    :meth:`ModalModel.root_load_rows` with the added body's mass, offset and inertia).
+    """
+    aero = unsteady_modal_aero(model, params)
+    strips, circ = aero.strips, aero.circulatory
+    s = model.quad.s_m
+    n, nb = model.n, model.nb
+    A, B = np.asarray(ss.A), np.asarray(ss.B)
+    states = list(ss.state_labels)
+    lift, pitch = model.root_rows.lift, model.root_rows.pitch  # (3, n_st) rigid weights
+    lc = strips.lift_per_downwash
+    left = lift * lc + pitch * (lc * strips.moment_arm_m)  # root rows of a unit downwash
+    w_map, t_map = model.displacement_maps(s)
+    phi, psi = model.bending_shapes(s), model.torsion_shapes(s)
+    w = model.quad.weight_m
+    body = strips.added_body()
+    rigid_w = lift / w  # [1, s, 0] at the stations
+    rigid_t = pitch / w  # [0, 0, 1]
+    added = np.zeros((3, n))
+    added[:, :nb] = (rigid_w * (w * body.mass_kg_m)) @ phi.T + (
+        rigid_t * (w * body.mass_kg_m * body.offset_m)
+    ) @ phi.T
+    added[:, nb:] = (rigid_t * (w * body.inertia_about_ea_kg_m)) @ psi.T + (
+        rigid_w * (w * body.mass_kg_m * body.offset_m)
+    ) @ psi.T
+    inertia = model.root_rows.inertia - added  # root loads per q̈ (structure + apparent mass)
+    rows_x = inertia @ A[n : 2 * n]
+    rows_u = inertia @ B[n : 2 * n]
+    r = model.root_rows
+    rows_u[:, : model.n_patches + 2] += np.column_stack([r.voltage, r.tip_force, r.tip_torque])
+    a0 = strips.direct_fraction
+    rows_x[:, :n] += a0 * left @ circ.q_of_q + drag_root_rows(model, params)
+    nc = (lift * strips.nc_lift_per_twist_rate + pitch * strips.nc_moment_per_twist_rate) @ t_map
+    rows_x[:, n : 2 * n] += a0 * left @ circ.q_of_qdot + nc
+    by_station = any(name.startswith("x_w1[s") for name in states)
+    lag_basis = np.eye(s.size) if by_station else w_map + t_map  # x(s_k) from the states
+    f = (spanwise or SpanwiseDistribution("uniform")).factor(s / model.span_m)
+    gust_basis = np.eye(s.size) if by_station else f[:, None]
+    col = 2 * n
+    for i in range(strips.n_lag):
+        width = lag_basis.shape[1]
+        amp, beta = strips.lag_amplitude[i], strips.lag_rate[i]
+        rows_x[:, col : col + width] += amp * beta * left @ lag_basis
+        col += width
+    for j in range(strips.n_gust):
+        width = gust_basis.shape[1]
+        amp, gamma = strips.gust_amplitude[j], strips.gust_rate[j]
+        rows_x[:, col : col + width] += amp * gamma * left @ gust_basis
+        col += width
+    if col != A.shape[0]:
+        raise ValueError(f"unsteady state space with {A.shape[0]} states, rows for {col}")
+    return rows_x, rows_u
 
 
 def design_projection(model: ModalModel, design_bending: int, design_torsion: int) -> np.ndarray:
