@@ -14,7 +14,12 @@ Actuators: ``thrust`` (a motor on site ``thrust``, along body x, N), then ``elev
 ``aileron``, ``rudder`` (rad) and ``w_gust`` (m/s, vertical) with zero gear: they move
 nothing themselves; the aerodynamic callback (:mod:`avc_mj.mj.aircraft_aero`) reads them,
 so ``mjd_transitionFD`` differentiates the air loads with respect to them. Then each
-wing's patch motors.
+wing's patch motors. With ``unsteady=True`` (``[aero] theory = "unsteady"``) one more
+actuator, :data:`LAG_ACTUATOR`: a ``general`` actuator with ``dyntype="user"`` and zero
+gain whose activations are the lag states of every strip (Wagner and Küssner terms,
+:class:`avc_mj.physics.unsteady.AngleLag`), integrated by ``mj_step`` and differentiated by
+``mjd_transitionFD``; the time step is lowered, if needed, so that (fastest lag rate) × dt
+≤ :data:`avc_mj.mj.unsteady.LAG_RATE_DT`.
 """
 
 from __future__ import annotations
@@ -36,8 +41,10 @@ from avc_mj.mj.build import (
     wing_model_in,
 )
 from avc_mj.mj.integrator import MJ_INTEGRATORS, apply_timestep
+from avc_mj.mj.unsteady import LAG_RATE_DT
 from avc_mj.physics.flight import combine_masses, rigid_part_masses
 from avc_mj.physics.sections import WingSections
+from avc_mj.physics.unsteady import AngleLag
 
 #: Time step of a model without hinges (rigid wings). Numerical, not physical: nothing is
 #: stiff, the flight-dynamic time scales are ≥ 0.1 s, and the linearisation inverts the
@@ -48,6 +55,25 @@ RIGID_TIMESTEP_S = 1e-3
 CONTROL_INPUTS = (sig.ELEVATOR, sig.AILERON, sig.RUDDER, sig.GUST)
 
 SIDES = (("right", 1), ("left", -1))
+
+#: Name of the lag-state actuator of an unsteady aircraft.
+LAG_ACTUATOR = "aero_lag"
+
+
+def strip_count(cfg: AircraftConfig) -> int:
+    """Strips of the MuJoCo aircraft's aerodynamics: per side the segments and the root stub,
+    then the horizontal and vertical tail strips (:mod:`avc_mj.mj.aircraft_aero`)."""
+    return 2 * (cfg.model.segments + 1) + cfg.horizontal_tail.strips + cfg.vertical_tail.strips
+
+
+def lag_timestep_limit_s(cfg: AircraftConfig, lag: AngleLag | None = None) -> float:
+    """Largest step for the explicitly integrated lag states at the flight speed: the
+    fastest rate is V/b of the narrowest strip times the largest β or γ."""
+    lag = AngleLag.of() if lag is None else lag
+    chords = [sec.chord_m for sec in cfg.wing.structure.sections]
+    b = 0.5 * min(min(chords), cfg.horizontal_tail.chord_m, cfg.vertical_tail.chord_m)
+    fastest = cfg.flight.speed_m_s / b * max(float(lag.lag_rate.max()), float(lag.gust_rate.max()))
+    return np.inf if fastest == 0.0 else LAG_RATE_DT / fastest
 
 
 @dataclass
@@ -68,6 +94,12 @@ class AircraftMJ:
     thrust_actuator: int
     control_actuators: dict[str, int]
     patch_actuators: list[int] = field(default_factory=list)
+    #: The lag-state actuator (unsteady theory), -1 without.
+    lag_actuator: int = -1
+
+    @property
+    def unsteady(self) -> bool:
+        return self.lag_actuator >= 0
 
     @property
     def wing(self) -> types.SimpleNamespace:
@@ -101,7 +133,12 @@ def _zero_gear_motor(spec: mujoco.MjSpec, name: str, site: str, gear: list[float
 
 
 def build_aircraft(
-    cfg: AircraftConfig, *, rigid: bool = False, free: bool = True, gravity: bool = True
+    cfg: AircraftConfig,
+    *,
+    rigid: bool = False,
+    free: bool = True,
+    gravity: bool = True,
+    unsteady: bool = False,
 ) -> AircraftMJ:
     """Compose and compile the MuJoCo aircraft (module docstring).
 
@@ -115,6 +152,8 @@ def build_aircraft(
         False: no free joint (the body held fixed; for the clamped-wing check).
     gravity : bool
         False: no gravity (in vacuo checks).
+    unsteady : bool
+        Add the lag-state actuator (module docstring) for the unsteady theory.
     """
     n = cfg.model.segments
     wing = cfg.wing
@@ -162,6 +201,19 @@ def build_aircraft(
         spec.option.integrator = MJ_INTEGRATORS["euler"]
     else:
         apply_timestep(spec, wing)
+    if unsteady:
+        lag = AngleLag.of()
+        act = spec.add_actuator(name=LAG_ACTUATOR, target="thrust")
+        act.trntype = mujoco.mjtTrn.mjTRN_SITE
+        act.gear = [0.0] * 6
+        act.dyntype = mujoco.mjtDyn.mjDYN_USER
+        act.gaintype = mujoco.mjtGain.mjGAIN_FIXED
+        act.biastype = mujoco.mjtBias.mjBIAS_NONE
+        act.gainprm = np.zeros(10)
+        act.actdim = lag.n_terms * strip_count(cfg)
+        act.actlimited = mujoco.mjtLimited.mjLIMITED_FALSE
+        act.ctrllimited = mujoco.mjtLimited.mjLIMITED_FALSE
+        spec.option.timestep = min(spec.option.timestep, lag_timestep_limit_s(cfg, lag))
     model = spec.compile()
 
     def bid(name: str) -> int:
@@ -194,6 +246,7 @@ def build_aircraft(
         thrust_actuator=aid(sig.THRUST),
         control_actuators={k: aid(k) for k in CONTROL_INPUTS},
         patch_actuators=patches,
+        lag_actuator=aid(LAG_ACTUATOR) if unsteady else -1,
     )
 
 

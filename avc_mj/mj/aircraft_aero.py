@@ -15,8 +15,19 @@ Jacobian transpose of the tree in the same step (``mj_xfrcAccumulate``, after th
 forces; equal to ``mj_applyFT`` per strip to round-off, docs MUJOCO_4 "Strip-theory
 forces"), so ``mj_rnePostConstraint``'s interaction forces ``cfrc_int`` see the air
 loads (the root loads of :mod:`avc_mj.analysis.aircraft_loads`). Register it with
-:func:`avc_mj.mj.callbacks.installed`. A lag-state (unsteady) theory plugs in by
-replacing :meth:`AircraftAero.apply`'s call to ``strip_forces``.
+:func:`avc_mj.mj.callbacks.installed`.
+
+Unsteady theory (an aircraft built with ``unsteady=True``): the same kinematics, split into
+the motion's angle of attack and the wind's increment
+(:func:`avc_mj.physics.flight.unsteady_angles`); the lag states, MuJoCo's activations of
+the lag actuator (term-major: x_w1 of every strip, x_w2, x_g1, x_g2), give the lagged angle
+of :class:`avc_mj.physics.unsteady.AngleLag` that ``strip_forces`` puts in c_l, and their
+derivatives go to ``act_dot``. Then the callback runs in ``mjcb_act_dyn`` (the actuation
+stage), not in ``mjcb_passive``: ``mjd_transitionFD`` skips the passive stage when it
+perturbs ``act`` or ``ctrl``, so a load that depends on them must be computed there
+(UNSTEADY_AERO.md); ``xfrc_applied`` written there is still summed in the same step
+(``mj_fwdAcceleration``). No apparent mass and no non-circulatory rate terms (the aircraft's
+quasi-steady strips have none either; docs/aircraft.md).
 """
 
 from __future__ import annotations
@@ -28,10 +39,14 @@ import numpy as np
 
 from avc_mj.mj.aircraft import SIDES, AircraftMJ
 from avc_mj.physics import flight
+from avc_mj.physics.unsteady import AngleLag
 
 
 class AircraftAero:
     """Strip loads for one :class:`AircraftMJ` (see the module docstring)."""
+
+    #: Where :func:`avc_mj.mj.callbacks.installed` registers it (``"act_dyn"`` when unsteady).
+    hook = "passive"
 
     def __init__(self, ac: AircraftMJ) -> None:
         self.ac = self.wm = ac
@@ -71,6 +86,45 @@ class AircraftAero:
         #: Air force (N) of each strip at its a.c., world frame, from the last call.
         self.last_force_n = np.zeros((self.table.n, 3))
         self._unique_bodies, self._body_slot = np.unique(self.bodies, return_inverse=True)
+        self.lag: AngleLag | None = None
+        if ac.unsteady:
+            self.hook = "act_dyn"
+            self.lag = AngleLag.of()
+            self.lag_actuator_id = ac.lag_actuator
+            self.act_adr = int(m.actuator_actadr[ac.lag_actuator])
+            self.act_num = int(m.actuator_actnum[ac.lag_actuator])
+            if self.act_num != self.lag.n_terms * self.table.n:
+                raise ValueError(
+                    f"lag actuator holds {self.act_num} states, expected "
+                    f"{self.lag.n_terms * self.table.n}"
+                )
+        #: Motion's angle and the wind's increment of each strip, from the last call (rad).
+        self.last_alpha_motion_rad = np.zeros(self.table.n)
+        self.last_alpha_gust_rad = np.zeros(self.table.n)
+
+    def lag_state_labels(self) -> list[str]:
+        """Names of the activations, in order: ``x_w1[k]`` ... ``x_g2[k]`` (k = strip, the
+        callback's order: right segments and stub, left, horizontal, vertical tail)."""
+        if self.lag is None:
+            return []
+        tags = [f"x_w{i + 1}" for i in range(self.lag.n_lag)]
+        tags += [f"x_g{j + 1}" for j in range(self.lag.n_gust)]
+        return [f"{t}[{k}]" for t in tags for k in range(self.table.n)]
+
+    def act_dyn(self, d: mujoco.MjData) -> None:
+        """The ``mjcb_act_dyn`` work (unsteady): loads and ``act_dot``."""
+        self.apply(d)
+
+    def start_at_rest(self, d: mujoco.MjData) -> None:
+        """Set the lag states of ``d`` to their steady values in its state (x_i = α/β_i,
+        x_gj = α_g/γ_j) and run ``mj_forward``: a run from trim starts without a Wagner
+        transient. Needs the callback installed; no-op for the quasi-steady theory."""
+        if self.lag is None:
+            return
+        mujoco.mj_forward(self.ac.model, d)
+        steady = self.lag.steady_states(self.last_alpha_motion_rad, self.last_alpha_gust_rad)
+        d.act[self.act_adr : self.act_adr + self.act_num] = steady.ravel()
+        mujoco.mj_forward(self.ac.model, d)
 
     def apply(self, d: mujoco.MjData) -> None:
         """Add the strip loads' generalized forces of the current state to ``qfrc_passive``."""
@@ -82,14 +136,31 @@ class AircraftAero:
         cvel = d.cvel[b]
         pr = p - t.rate_aft_m[:, None] * xs
         v = cvel[:, 3:] + np.cross(cvel[:, :3], pr - d.subtree_com[self.root_body])
+        field = None if self.wind_field is None else self.wind_field(d.time, pr)
         v[:, 2] -= d.ctrl[self._gust]
         v -= self.wind_m_s
-        if self.wind_field is not None:
-            v -= self.wind_field(d.time, pr)
+        if field is not None:
+            v -= field
+        uc, un = np.sum(v * xs, axis=1), np.sum(v * ns, axis=1)
+        lift_alpha = None
+        if self.lag is not None:
+            wind = self.wind_m_s.copy()
+            wind[:, 2] += d.ctrl[self._gust]
+            if field is not None:
+                wind += field
+            am, ag, rate = flight.unsteady_angles(
+                uc, un, np.sum(wind * xs, axis=1), np.sum(wind * ns, axis=1), t.chord_m
+            )
+            self.last_alpha_motion_rad[:] = am
+            self.last_alpha_gust_rad[:] = ag
+            a0, a1 = self.act_adr, self.act_adr + self.act_num
+            x = d.act[a0:a1].reshape(self.lag.n_terms, t.n)
+            lift_alpha, x_dot = self.lag.evaluate(am, ag, x, rate)
+            d.act_dot[a0:a1] = x_dot.ravel()
         delta = flight.strip_deflections(t, d.ctrl[self._ctrl])
         alpha, fc, fn, mo = flight.strip_forces(
-            np.sum(v * xs, axis=1),
-            np.sum(v * ns, axis=1),
+            uc,
+            un,
             self.rho_kg_m3,
             t.chord_m,
             t.lift_slope_per_rad,
@@ -100,6 +171,7 @@ class AircraftAero:
             t.dcl_per_rad,
             t.dcm_per_rad,
             t.dcd_per_rad,
+            lift_alpha,
         )
         self.last_alpha_rad[:] = alpha
         F = (fc[:, None] * xs + fn[:, None] * ns) * t.width_m[:, None]

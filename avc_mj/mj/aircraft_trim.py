@@ -11,6 +11,11 @@ Newton's method with a finite-difference Jacobian, with continuation in the load
 stays near its final value while the wings bend) for the large deflection of a very
 flexible wing.
 
+Unsteady theory (aircraft built with ``unsteady=True``): every residual is taken with the
+lag states at their steady values in that state (:meth:`AircraftAero.start_at_rest`), so
+the trim is the quasi-steady one; :attr:`MJTrim.act` holds them, and the linear model has
+them as states after the flight states.
+
 Linear model: ``mjd_transitionFD`` about the trimmed flight with the exact inversion of
 the Euler step (:func:`avc_mj.mj.linearize._invert_euler`); MuJoCo's free-joint state is
 the world position, the body-frame rotation and the world velocity and body rates of the
@@ -20,7 +25,7 @@ states by :func:`avc_mj.physics.flight.flight_state_transform`.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import control
 import mujoco
@@ -56,6 +61,9 @@ class MJTrim:
     residual: float
     converged: bool
     iterations: int
+    #: Activations (the lag states of the unsteady theory at their steady values; empty
+    #: for the quasi-steady theory).
+    act: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
 
 def _quat_pitch(theta: float) -> np.ndarray:
@@ -97,7 +105,10 @@ def trim(
 
     def resid(z: np.ndarray) -> np.ndarray:
         state(z)
-        mujoco.mj_forward(m, d)
+        if ac.unsteady:  # the lag states at their steady values: the quasi-steady loads
+            cb.start_at_rest(d)
+        else:
+            mujoco.mj_forward(m, d)
         mujoco.mj_mulM(m, d, res_out, d.qacc)
         return res_out.copy()
 
@@ -135,6 +146,9 @@ def trim(
         m.opt.gravity[:] = g0
         cb.rho_kg_m3 = rho0
     state(z)
+    if ac.unsteady:
+        with installed(cb):
+            cb.start_at_rest(d)
     return MJTrim(
         U,
         float(z[0]),
@@ -146,6 +160,7 @@ def trim(
         float(np.abs(full).max()),
         bool(converged and np.abs(full).max() < RESIDUAL_OF_WEIGHT * weight),
         total_it,
+        d.act.copy(),
     )
 
 
@@ -156,9 +171,10 @@ def linearize(ac: AircraftMJ, tr: MJTrim, eps: float = 1e-6) -> control.StateSpa
     cb = AircraftAero(ac)
     d = mujoco.MjData(m)
     d.qpos[:], d.qvel[:], d.ctrl[:] = tr.qpos, tr.qvel, tr.ctrl
-    nv = m.nv
-    Ad = np.zeros((2 * nv, 2 * nv))
-    Bd = np.zeros((2 * nv, m.nu))
+    d.act[:] = tr.act if m.na else 0.0
+    nv, na = m.nv, m.na
+    Ad = np.zeros((2 * nv + na, 2 * nv + na))
+    Bd = np.zeros((2 * nv + na, m.nu))
     with installed(cb), temporary_options(m, m.opt.timestep, "euler"):
         mujoco.mj_forward(m, d)
         M = np.zeros((nv, nv))
@@ -168,9 +184,11 @@ def linearize(ac: AircraftMJ, tr: MJTrim, eps: float = 1e-6) -> control.StateSpa
     # The callback reads the control surfaces and w_gust from ctrl, but mjd_transitionFD
     # skips the passive stage for control perturbations (positions and velocities are
     # unchanged), so their columns come out zero: take them from central differences of
-    # qacc with the full pipeline instead (continuous B = [0; dq̈/du]).
+    # qacc with the full pipeline instead (continuous B = [0; dq̈/du]). The unsteady
+    # callback runs in the actuation stage, which mjd_transitionFD does re-run: its
+    # columns (and the lag states' rows) are right as they are.
     with installed(cb):
-        for name in CONTROL_INPUTS:
+        for name in CONTROL_INPUTS if not ac.unsteady else ():
             a = ac.control_actuators[name]
             acc = []
             for h in (CONTROL_FD_STEP, -CONTROL_FD_STEP):
@@ -180,7 +198,8 @@ def linearize(ac: AircraftMJ, tr: MJTrim, eps: float = 1e-6) -> control.StateSpa
                 acc.append(d.qacc.copy())
             Bc[:, a] = 0.0
             Bc[nv:, a] = (acc[0] - acc[1]) / (2 * CONTROL_FD_STEP)
-    T = flight.flight_state_transform(tr.pitch_rad, tr.speed_m_s, nv - 6)
+    T = np.eye(2 * nv + na)
+    T[: 2 * nv, : 2 * nv] = flight.flight_state_transform(tr.pitch_rad, tr.speed_m_s, nv - 6)
     A = T @ Ac @ np.linalg.inv(T)
     cols = ac.input_actuators()
     B = (T @ Bc)[:, cols]
@@ -192,12 +211,13 @@ def linearize(ac: AircraftMJ, tr: MJTrim, eps: float = 1e-6) -> control.StateSpa
         + sig.family(sig.BODY_VELOCITY, 3)
         + sig.family(sig.BODY_RATE, 3)
         + [sig.indexed(sig.JOINT_VELOCITY, j) for j in joints]
+        + cb.lag_state_labels()
     )
     return control.ss(
         A,
         B,
-        np.eye(2 * nv),
-        np.zeros((2 * nv, len(cols))),
+        np.eye(2 * nv + na),
+        np.zeros((2 * nv + na, len(cols))),
         states=states,
         inputs=ac.input_names(),
         outputs=states,

@@ -17,6 +17,14 @@ thrust, the elastic and damping forces and the patches; they are exact in the bo
 attitude and linear in the wing's kinematics. Trim solves forces = 0 in level flight;
 the linear model differentiates the accelerations M⁻¹ Q in a frame moving with the trim
 (no velocity-quadratic inertia terms there, since the trim is at rest in it).
+
+Unsteady theory (``unsteady=True``): every strip (right wing, left wing, horizontal tail,
+vertical tail, in that order) carries the lag states of
+:class:`avc_mj.physics.unsteady.AngleLag` (Wagner on the motion's angle of attack, Küssner on
+the gust's increment), the same per-strip law as the MuJoCo aircraft's; trim holds them at
+their steady values (so it is the quasi-steady trim) and the linear model appends them,
+named ``x_w1[k]`` ... ``x_g2[k]``, to the flight states: the augmented state space
+[ξ, ξ̇, lag states].
 """
 
 from __future__ import annotations
@@ -33,6 +41,7 @@ from avc_mj.modal.model import ModalModel
 from avc_mj.physics import flight
 from avc_mj.physics.sections import lowest_omega
 from avc_mj.physics.shapes import bending_shape, torsion_shape
+from avc_mj.physics.unsteady import AngleLag
 
 
 def skew(v: np.ndarray) -> np.ndarray:
@@ -65,6 +74,8 @@ class ModalTrim:
     residual: float
     converged: bool
     iterations: int
+    #: Lag states at trim, (n_terms, n_strips) (unsteady theory; None: quasi-steady).
+    lag: np.ndarray | None = None
 
 
 class AircraftModal:
@@ -78,10 +89,19 @@ class AircraftModal:
         Rigid wings (their coordinates are dropped from the linear model and held at 0).
     gravity : bool
         False: no gravity (in vacuo).
+    unsteady : bool
+        Lag states on every strip (module docstring).
     """
 
-    def __init__(self, cfg: AircraftConfig, rigid: bool = False, gravity: bool = True) -> None:
+    def __init__(
+        self,
+        cfg: AircraftConfig,
+        rigid: bool = False,
+        gravity: bool = True,
+        unsteady: bool = False,
+    ) -> None:
         self.cfg = cfg
+        self.lag = AngleLag.of() if unsteady else None
         self.rigid = rigid
         self.g = cfg.flight.gravity_m_s2 if gravity else 0.0
         mm = cfg.model
@@ -205,6 +225,23 @@ class AircraftModal:
         self.tails = flight.StripTable.concatenate(
             [flight.surface_strips(cfg.horizontal_tail), flight.surface_strips(cfg.vertical_tail)]
         )
+        # strip slots of the lag states: right wing, left wing, tails
+        self._slots = {1: slice(0, n), -1: slice(n, 2 * n), 0: slice(2 * n, 2 * n + self.tails.n)}
+        self.n_strips = 2 * n + self.tails.n
+
+    @property
+    def n_lag_states(self) -> int:
+        """Lag states in all (0 for the quasi-steady theory)."""
+        return 0 if self.lag is None else self.lag.n_terms * self.n_strips
+
+    def lag_state_labels(self) -> list[str]:
+        """``x_w1[k]`` ... ``x_g2[k]``, term-major, k over the strips (right wing, left
+        wing, horizontal tail, vertical tail)."""
+        if self.lag is None:
+            return []
+        tags = [f"x_w{i + 1}" for i in range(self.lag.n_lag)]
+        tags += [f"x_g{j + 1}" for j in range(self.lag.n_gust)]
+        return [f"{t}[{k}]" for t in tags for k in range(self.n_strips)]
 
     def forces(
         self,
@@ -214,18 +251,36 @@ class AircraftModal:
         q: np.ndarray,
         qd: np.ndarray,
         u: np.ndarray,
+        lag: np.ndarray | str | None = None,
     ) -> np.ndarray:
         """Generalized forces [F_body, M_body, Q_R, Q_L] of the state and inputs
-        u = [thrust, elevator, aileron, rudder, w_gust, V...] (module docstring)."""
+        u = [thrust, elevator, aileron, rudder, w_gust, V...] (module docstring).
+
+        ``lag`` (unsteady theory): the lag states (n_terms, n_strips), or ``"steady"`` for
+        their steady values in this state; then the lag states' derivatives are in
+        :attr:`last_lag_dot` and the states used in :attr:`last_lag`."""
         rho = self.cfg.flight.rho_kg_m3
         wind_b = C.T @ np.array([0.0, 0.0, u[4]])
         vb = C.T @ v_world - wind_b
         controls = u[1:4]
         Q = np.zeros(self.n)
+        unsteady = self.lag is not None and lag is not None
+        if unsteady:
+            self.last_lag = np.zeros((self.lag.n_terms, self.n_strips))
+            self.last_lag_dot = np.zeros_like(self.last_lag)
 
-        def loads(t: flight.StripTable, xs, ns, v):  # noqa: ANN001, ANN202
+        def loads(t: flight.StripTable, xs, ns, v, slot: int):  # noqa: ANN001, ANN202
             """Strip force, couple and a.c. arm from the rate point's air velocity v."""
             uc, un = np.sum(v * xs, axis=1), np.sum(v * ns, axis=1)
+            lift_alpha = None
+            if unsteady:
+                am, ag, rate = flight.unsteady_angles(
+                    uc, un, xs @ wind_b, ns @ wind_b, t.chord_m
+                )
+                k = self._slots[slot]
+                x = self.lag.steady_states(am, ag) if isinstance(lag, str) else lag[:, k]
+                lift_alpha, self.last_lag_dot[:, k] = self.lag.evaluate(am, ag, x, rate)
+                self.last_lag[:, k] = x
             delta = flight.strip_deflections(t, controls)
             _, fc, fn, mo = flight.strip_forces(
                 uc,
@@ -240,6 +295,7 @@ class AircraftModal:
                 t.dcl_per_rad,
                 t.dcm_per_rad,
                 t.dcd_per_rad,
+                lift_alpha,
             )
             F = (fc[:, None] * xs + fn[:, None] * ns) * t.width_m[:, None]
             tau = (mo * t.width_m)[:, None] * np.cross(xs, ns)
@@ -249,7 +305,7 @@ class AircraftModal:
         # tails: rigid, in body axes
         t = self.tails
         pr = t.point_m - t.rate_aft_m[:, None] * t.chord_axis
-        F, tau, arm = loads(t, t.chord_axis, t.normal_axis, vb + np.cross(omega_b, pr))
+        F, tau, arm = loads(t, t.chord_axis, t.normal_axis, vb + np.cross(omega_b, pr), 0)
         Q[:3] += F.sum(0)
         Q[3:6] += (np.cross(t.point_m + arm, F) + tau).sum(0)
         for side in (1, -1):
@@ -264,7 +320,7 @@ class AircraftModal:
             # velocity of the rate point: body motion + elastic rates (linear kinematics)
             pr = p - t.rate_aft_m[:, None] * xs
             vel = vb + np.cross(omega_b, pr) + A @ qds - t.rate_aft_m[:, None] * np.cross(rho_d, xs)
-            F, tau, arm = loads(t, xs, ns, vel)
+            F, tau, arm = loads(t, xs, ns, vel, side)
             Q[:3] += F.sum(0)
             Q[3:6] += (np.cross(p + arm, F) + tau).sum(0)
             Q[cols] += np.einsum("kin,ki->n", A, F) + np.einsum(
@@ -313,7 +369,10 @@ class AircraftModal:
             u = np.zeros(self.n_inputs)
             u[0], u[1] = z[2], z[1]
             C = flight.attitude(0.0, z[0], 0.0)
-            return self.forces(C, np.array([U, 0.0, 0.0]), np.zeros(3), q, 0 * q, u)[rows]
+            steady = "steady" if self.lag is not None else None
+            return self.forces(C, np.array([U, 0.0, 0.0]), np.zeros(3), q, 0 * q, u, steady)[
+                rows
+            ]
 
         scale = 1.0
         for it in range(max_iter):
@@ -329,12 +388,15 @@ class AircraftModal:
             z = z + step
             if np.abs(step[:3]).max() < tol and (nq == 0 or np.abs(step[3:]).max() < tol * scale):
                 res = float(np.abs(resid(z)).max())
+                lag = None if self.lag is None else self.last_lag.copy()
                 q = np.zeros(2 * self.nw)
                 q[:nq] = z[3:]
-                return ModalTrim(z[0], z[1], z[2], q, res, True, it + 1)
+                return ModalTrim(z[0], z[1], z[2], q, res, True, it + 1, lag)
         q = np.zeros(2 * self.nw)
         q[:nq] = z[3:]
-        return ModalTrim(z[0], z[1], z[2], q, float(np.abs(resid(z)).max()), False, max_iter)
+        res = float(np.abs(resid(z)).max())
+        lag = None if self.lag is None else self.last_lag.copy()
+        return ModalTrim(z[0], z[1], z[2], q, res, False, max_iter, lag)
 
     # -- first order: the linear model ---------------------------------------------------
     def linearize(self, trim: ModalTrim, speed_m_s: float | None = None) -> control.StateSpace:
@@ -346,25 +408,32 @@ class AircraftModal:
         u0 = np.zeros(self.n_inputs)
         u0[0], u0[1] = trim.thrust_n, trim.elevator_rad
         Minv = np.linalg.inv(self.M[np.ix_(keep, keep)])
+        na = self.n_lag_states
+        if na and trim.lag is None:
+            raise AvcMjError("unsteady linearize: the trim holds no lag states")
+        lag0 = None if not na else trim.lag
 
         def accel(x: np.ndarray, u: np.ndarray) -> np.ndarray:
+            """[ξ̈; lag states'] of the state x = [ξ, ξ̇, lag]."""
             q = trim.q.copy()
             qd = np.zeros(2 * self.nw)
             if not self.rigid:
                 q += x[6:nk]
-                qd += x[nk + 6 :]
+                qd += x[nk + 6 : 2 * nk]
             C = C0 @ rodrigues(x[3:6])
             v = np.array([U, 0.0, 0.0]) + x[nk : nk + 3]
-            Q = self.forces(C, v, x[nk + 3 : nk + 6], q, qd, u)[keep]
+            lag = None if lag0 is None else lag0 + x[2 * nk :].reshape(lag0.shape)
+            Q = self.forces(C, v, x[nk + 3 : nk + 6], q, qd, u, lag)[keep]
             a = Minv @ Q
             a[:3] = C0 @ a[:3]
-            return a
+            return a if lag is None else np.concatenate([a, self.last_lag_dot.ravel()])
 
-        x0 = np.zeros(2 * nk)
-        A = np.zeros((2 * nk, 2 * nk))
-        B = np.zeros((2 * nk, self.n_inputs))
-        A[:nk, nk:] = np.eye(nk)
-        for k in range(2 * nk):
+        nx = 2 * nk + na
+        x0 = np.zeros(nx)
+        A = np.zeros((nx, nx))
+        B = np.zeros((nx, self.n_inputs))
+        A[:nk, nk : 2 * nk] = np.eye(nk)
+        for k in range(nx):
             h = 1e-6
             xp, xm = x0.copy(), x0.copy()
             xp[k] += h
@@ -376,7 +445,8 @@ class AircraftModal:
             up[k] += h
             um[k] -= h
             B[nk:, k] = (accel(x0, up) - accel(x0, um)) / (2 * h)
-        T = flight.flight_state_transform(trim.pitch_rad, U, nk - 6)
+        T = np.eye(nx)
+        T[: 2 * nk, : 2 * nk] = flight.flight_state_transform(trim.pitch_rad, U, nk - 6)
         A = T @ A @ np.linalg.inv(T)
         B = T @ B
         flex = [] if self.rigid else sig.family(sig.MODAL_POSITION, 2 * self.nw)
@@ -388,12 +458,13 @@ class AircraftModal:
             + sig.family(sig.BODY_VELOCITY, 3)
             + sig.family(sig.BODY_RATE, 3)
             + flex_d
+            + self.lag_state_labels()
         )
         return control.ss(
             A,
             B,
-            np.eye(2 * nk),
-            np.zeros((2 * nk, self.n_inputs)),
+            np.eye(nx),
+            np.zeros((nx, self.n_inputs)),
             states=states,
             inputs=self.input_names(),
             outputs=states,

@@ -12,6 +12,9 @@ section normal. Then
     moment q c² c_m about the a.c., positive leading edge up.
 
 No small-angle assumption: the lift and drag directions rotate with the relative wind.
+Unsteady theory (``[aero] theory = "unsteady"``): c_l takes the lagged angle α_eff of
+:class:`avc_mj.physics.unsteady.AngleLag` (Wagner lag of α, Küssner lag of the gust's part
+of it; :func:`unsteady_angles` splits them), the rest is unchanged.
 Pure numpy, array in, array out; the MuJoCo callback and the modal formulation both call
 :func:`strip_forces`, so their aerodynamics cannot drift apart.
 """
@@ -43,6 +46,7 @@ def strip_forces(
     dcl_per_rad: FloatArray,
     dcm_per_rad: FloatArray,
     dcd_per_rad: FloatArray,
+    lift_alpha_rad: FloatArray | None = None,
 ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
     """Per-unit-span strip loads in the section frame (module docstring).
 
@@ -59,6 +63,10 @@ def strip_forces(
         Control-surface deflection seen by each strip (0 where none).
     dcl_per_rad, dcm_per_rad, dcd_per_rad : array
         Control increments per radian (drag per radian of |δ|).
+    lift_alpha_rad : array, optional
+        The angle of attack in c_l (unsteady theory: the lagged angle α_eff of
+        :class:`avc_mj.physics.unsteady.AngleLag`); default the relative wind's α. The lift
+        stays normal to the relative wind either way.
 
     Returns
     -------
@@ -72,7 +80,8 @@ def strip_forces(
     vt2 = uc * uc + un * un
     vt = np.sqrt(vt2)
     alpha = np.arctan2(-un, uc)
-    cl = cl0 + lift_slope_per_rad * alpha + dcl_per_rad * delta_rad
+    a_lift = alpha if lift_alpha_rad is None else lift_alpha_rad
+    cl = cl0 + lift_slope_per_rad * a_lift + dcl_per_rad * delta_rad
     cd = cd0 + dcd_per_rad * np.abs(delta_rad)
     cm = cm0 + dcm_per_rad * delta_rad
     half_rho_c = 0.5 * rho_kg_m3 * chord_m
@@ -81,6 +90,38 @@ def strip_forces(
     f_normal = half_rho_c * vt * (uc * cl - un * cd)
     moment = half_rho_c * chord_m * vt2 * cm
     return alpha, f_chord, f_normal, moment
+
+
+def unsteady_angles(
+    u_chord_m_s: FloatArray,
+    u_normal_m_s: FloatArray,
+    gust_chord_m_s: FloatArray,
+    gust_normal_m_s: FloatArray,
+    chord_m: FloatArray,
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """The drives of the lag states of a strip (unsteady theory).
+
+    Parameters
+    ----------
+    u_chord_m_s, u_normal_m_s : array
+        Air-relative velocity of the rate point, wind included (as :func:`strip_forces`).
+    gust_chord_m_s, gust_normal_m_s : array
+        The wind's part of it (the relative velocity without the wind is u + gust).
+    chord_m : array
+        Chord (b = c/2).
+
+    Returns
+    -------
+    alpha_motion_rad, alpha_gust_rad, rate_per_s : arrays
+        α of the motion alone (still air), the wind's increment α − α_motion, and V_t/b
+        (the lag states' rate; V_t the relative wind speed).
+    """
+    uc = np.asarray(u_chord_m_s, dtype=float)
+    un = np.asarray(u_normal_m_s, dtype=float)
+    alpha = np.arctan2(-un, uc)
+    alpha_m = np.arctan2(-(un + gust_normal_m_s), uc + gust_chord_m_s)
+    rate = np.sqrt(uc * uc + un * un) / (0.5 * np.asarray(chord_m, dtype=float))
+    return alpha_m, alpha - alpha_m, rate
 
 
 @dataclass(frozen=True)

@@ -215,9 +215,121 @@ class UnsteadyStripModel:
             self.drag.copy(),
             np.broadcast_to(moment, (self.n_strips,)).copy(),
         )
-        lag_dot = self.rate_per_s * (q[None, :] - self.lag_rate[:, None] * x)
-        gust_dot = self.rate_per_s * (wg[None, :] - self.gust_rate[:, None] * xg)
+        lag_dot = lag_state_rates(q, x, self.rate_per_s, self.lag_rate)
+        gust_dot = lag_state_rates(wg, xg, self.rate_per_s, self.gust_rate)
         return loads, lag_dot, gust_dot
+
+
+# ---------------------------------------------------------------------------------------
+# the same lag law on an angle of attack (the aircraft's nonlinear strips)
+# ---------------------------------------------------------------------------------------
+
+
+def lag_state_rates(
+    drive: ArrayLike, states: ArrayLike, rate_per_s: ArrayLike, decay: ArrayLike
+) -> FloatArray:
+    """Derivatives of exponential lag states, ``x_i' = (V/b) (drive − β_i x_i)``.
+
+    The one law of every lag state (Wagner: drive = Q or α; Küssner: drive = w_g or α_g).
+
+    Parameters
+    ----------
+    drive : array_like (n,)
+        What drives them, per strip.
+    states : array_like (n_terms, n)
+        The states.
+    rate_per_s : array_like (n,) or scalar
+        V / b (velocity-scaled states: frozen at V = 0).
+    decay : array_like (n_terms,)
+        β_i (or γ_j).
+    """
+    d = np.asarray(drive, dtype=float)
+    x = np.asarray(states, dtype=float)
+    return rate_per_s * (d[None, :] - np.asarray(decay, dtype=float)[:, None] * x)
+
+
+@dataclass(frozen=True)
+class AngleLag:
+    """The Jones/Küssner lag of :class:`UnsteadyStripModel` on an angle of attack.
+
+    For strips whose circulatory lift is ``q c a_l α`` with a nonlinear α (the aircraft's,
+    :func:`avc_mj.physics.flight.strip_forces`): the lift uses the effective angle ::
+
+        α_eff = A0 α + Σ A_i β_i x_i + Σ B_j γ_j x_gj,
+        x_i'  = (V/b) (α − β_i x_i),   x_gj' = (V/b) (α_g − γ_j x_gj),
+
+    α the angle of the motion, α_g the gust's increment of it. The states are the wing's
+    (:class:`UnsteadyStripModel`) divided by V (Q = V α to first order), so the linearised
+    strip is the same per-strip model; at rest x_i = α/β_i, x_gj = α_g/γ_j and
+    α_eff = α + α_g (every steady result is the quasi-steady one).
+
+    Attributes
+    ----------
+    lag_amplitude, lag_rate, gust_amplitude, gust_rate : ndarray
+        A_i, β_i, B_j, γ_j.
+    """
+
+    lag_amplitude: FloatArray
+    lag_rate: FloatArray
+    gust_amplitude: FloatArray
+    gust_rate: FloatArray
+
+    @staticmethod
+    def of(
+        wagner: tuple[tuple[float, float], ...] = JONES_WAGNER,
+        kussner: tuple[tuple[float, float], ...] = KUSSNER,
+    ) -> AngleLag:
+        """From (amplitude, rate) pairs (default R.T. Jones and Sears & Sparks)."""
+        w, k = np.asarray(wagner, dtype=float), np.asarray(kussner, dtype=float)
+        for name, arr, terms in (("wagner", w, wagner), ("kussner", k, kussner)):
+            if arr.ndim != 2 or arr.shape[1] != 2 or np.any(arr[:, 1] <= 0.0):
+                raise ArgumentError(name, terms, "(amplitude, rate > 0) pairs")
+        return AngleLag(w[:, 0].copy(), w[:, 1].copy(), k[:, 0].copy(), k[:, 1].copy())
+
+    @property
+    def n_lag(self) -> int:
+        return self.lag_rate.size
+
+    @property
+    def n_gust(self) -> int:
+        return self.gust_rate.size
+
+    @property
+    def n_terms(self) -> int:
+        """States per strip: Wagner then Küssner."""
+        return self.n_lag + self.n_gust
+
+    @property
+    def direct_fraction(self) -> float:
+        return 1.0 - float(self.lag_amplitude.sum())
+
+    def steady_states(self, alpha_rad: ArrayLike, gust_alpha_rad: ArrayLike) -> FloatArray:
+        """(n_terms, n) states at rest: α/β_i, then α_g/γ_j."""
+        a = np.atleast_1d(np.asarray(alpha_rad, dtype=float))
+        g = np.broadcast_to(np.asarray(gust_alpha_rad, dtype=float), a.shape)
+        return np.vstack([a[None, :] / self.lag_rate[:, None], g[None, :] / self.gust_rate[:, None]])
+
+    def evaluate(
+        self, alpha_rad: ArrayLike, gust_alpha_rad: ArrayLike, states: ArrayLike, rate_per_s
+    ) -> tuple[FloatArray, FloatArray]:
+        """Effective angle (n,) and the states' derivatives (n_terms, n).
+
+        ``states`` (n_terms, n): x_1..x_nlag then x_g1..; ``rate_per_s``: V/b per strip.
+        """
+        a = np.asarray(alpha_rad, dtype=float)
+        g = np.asarray(gust_alpha_rad, dtype=float)
+        x = np.asarray(states, dtype=float)
+        nl = self.n_lag
+        w_lag = self.lag_amplitude * self.lag_rate
+        w_gust = self.gust_amplitude * self.gust_rate
+        eff = self.direct_fraction * a + w_lag @ x[:nl] + w_gust @ x[nl:]
+        rates = np.vstack(
+            [
+                lag_state_rates(a, x[:nl], rate_per_s, self.lag_rate),
+                lag_state_rates(g, x[nl:], rate_per_s, self.gust_rate),
+            ]
+        )
+        return eff, rates
 
 
 def unsteady_model(
