@@ -6,7 +6,9 @@ longitudinal (u, w, q, θ) or lateral (v, p, r, φ, ψ); longitudinal pairs: the
 the phugoid, the faster the short period; lateral: the pair is the dutch roll, the fastest
 real root the roll, the slowest the spiral. Wing modes: the kind (flap, twist, lag) with
 the largest share, symmetric when the right and left wing states move alike, else
-antisymmetric, numbered by frequency within their kind and symmetry.
+antisymmetric, numbered by frequency within their kind and symmetry. With lag states
+(unsteady theory) a mode whose lag states dominate (:func:`lag_share` > :data:`LAG_SHARE`) is an
+``aero lag`` mode.
 """
 
 from __future__ import annotations
@@ -23,9 +25,13 @@ from avc_mj.mj.aircraft import build_aircraft, mass_properties
 from avc_mj.mj.aircraft_trim import MJTrim, linearize, tip_of, trim
 from avc_mj.modal.aircraft import AircraftModal, ModalTrim
 from avc_mj.physics.flight import euler_rate_map
+from avc_mj.physics.unsteady import AngleLag
 
 #: |λ| below this (1/s) is a neutral root (position, heading): numerical zero.
 NEUTRAL_RAD_S = 1e-4
+#: A mode is an aerodynamic-lag mode when :func:`lag_share` exceeds this (a heuristic:
+#: measured on the thesis UAV, flight and wing modes ≤ 1.41, lag modes ≥ 1.8).
+LAG_SHARE = 1.6
 FLIGHT_MODES = ("phugoid", "short period", "dutch roll", "roll", "spiral")
 
 
@@ -68,6 +74,37 @@ def modal_flex_states(mo: AircraftModal) -> list[FlexState]:
     return out
 
 
+def lag_weights(sys: control.StateSpace) -> tuple[np.ndarray, np.ndarray]:
+    """Indices of the lag states (``x_w1[k]`` ... ``x_g2[k]``) and their β (or γ): β x is
+    the state's angle of attack at rest."""
+    lag = AngleLag.of()
+    rates = {f"x_w{i + 1}": r for i, r in enumerate(lag.lag_rate)}
+    rates |= {f"x_g{j + 1}": r for j, r in enumerate(lag.gust_rate)}
+    idx, w = [], []
+    for i, name in enumerate(sys.state_labels):
+        base = name.split("[", 1)[0]
+        if base in rates:
+            idx.append(i)
+            w.append(rates[base])
+    return np.array(idx, dtype=int), np.array(w)
+
+
+def lag_share(
+    vec: np.ndarray, flex: list[FlexState], lag_idx: np.ndarray, lag_beta: np.ndarray
+) -> float:
+    """How much a mode is aerodynamic lag: the RMS over the lag states of β x (each one's
+    angle of attack at rest) over the largest of the mode's Euler angles and wing tip
+    rotations (wing states times their :attr:`FlexState.scale`). Mechanical modes give
+    about 1 or less (their lag states follow the motion), the lag states' own modes more."""
+    if not len(lag_idx):
+        return 0.0
+    scale = np.array([f.scale for f in flex])
+    angles = np.abs(np.r_[vec[3:6], vec[6 : 6 + len(flex)] * scale])
+    top = float(angles.max()) if angles.size else 0.0
+    lag = float(np.sqrt(np.mean(np.abs(lag_beta * vec[lag_idx]) ** 2)))
+    return lag / top if top > 0.0 else np.inf
+
+
 def label_modes(
     sys: control.StateSpace,
     flex: list[FlexState],
@@ -84,6 +121,7 @@ def label_modes(
     lam, vec = np.linalg.eig(sys.A)
     nf = len(flex)
     nq = 6 + nf
+    lag_idx, lag_beta = lag_weights(sys)
     E = euler_rate_map(0.0, pitch_rad, 0.0)
     out = []
     for k in np.argsort(np.abs(lam)):
@@ -100,6 +138,8 @@ def label_modes(
         entry["damping_ratio"] = float(-lk.real / abs(lk)) if abs(lk) > 0 else float("nan")
         if abs(lk) < NEUTRAL_RAD_S:
             entry["label"], entry["group"] = "neutral", "neutral"
+        elif lag_share(vec[:, k], flex, lag_idx, lag_beta) > LAG_SHARE:
+            entry["label"], entry["group"] = "aero lag", "aero lag"
         elif e_flex > e_long + e_lat:
             kinds: dict[str, float] = {}
             for f, e in zip(flex, part[6:], strict=True):
@@ -161,8 +201,10 @@ class AircraftResult:
     system: control.StateSpace
 
 
-def mujoco_result(cfg: AircraftConfig, rigid: bool, with_modes: bool = True) -> AircraftResult:
-    ac = build_aircraft(cfg, rigid=rigid)
+def mujoco_result(
+    cfg: AircraftConfig, rigid: bool, with_modes: bool = True, unsteady: bool = False
+) -> AircraftResult:
+    ac = build_aircraft(cfg, rigid=rigid, unsteady=unsteady)
     tr: MJTrim = trim(ac)
     rise, span, twist = tip_of(ac, tr.qpos)
     sys = linearize(ac, tr) if with_modes else None
@@ -189,8 +231,10 @@ def mujoco_result(cfg: AircraftConfig, rigid: bool, with_modes: bool = True) -> 
     )
 
 
-def modal_result(cfg: AircraftConfig, rigid: bool, with_modes: bool = True) -> AircraftResult:
-    mo = AircraftModal(cfg, rigid=rigid)
+def modal_result(
+    cfg: AircraftConfig, rigid: bool, with_modes: bool = True, unsteady: bool = False
+) -> AircraftResult:
+    mo = AircraftModal(cfg, rigid=rigid, unsteady=unsteady)
     tm: ModalTrim = mo.trim()
     rise, _, twist = mo.tip(tm.q)
     sys = mo.linearize(tm) if with_modes else None
@@ -246,9 +290,11 @@ def flight_mode(modes: list[dict], label: str) -> dict | None:
     return None
 
 
-def compare(cfg: AircraftConfig, rigid: bool) -> dict:
-    """MuJoCo vs modal: trim and the flight modes, relative differences."""
-    a, b = mujoco_result(cfg, rigid), modal_result(cfg, rigid)
+def compare(cfg: AircraftConfig, rigid: bool, unsteady: bool = False) -> dict:
+    """MuJoCo vs modal: trim and the flight modes, relative differences (``unsteady``:
+    both with the lag states of the unsteady theory)."""
+    a = mujoco_result(cfg, rigid, unsteady=unsteady)
+    b = modal_result(cfg, rigid, unsteady=unsteady)
     rows = {}
     for key in ("pitch_rad", "elevator_rad", "thrust_n", "tip_rise_m", "tip_twist_rad"):
         x, y = getattr(a, key), getattr(b, key)
@@ -274,6 +320,7 @@ def compare(cfg: AircraftConfig, rigid: bool) -> dict:
     return {
         "aircraft": cfg.name,
         "rigid": rigid,
+        "theory": "unsteady" if unsteady else "quasi_steady",
         "speed_m_s": cfg.flight.speed_m_s,
         "trim": rows,
         "flight_modes": modes,

@@ -274,9 +274,7 @@ class AircraftModal:
             uc, un = np.sum(v * xs, axis=1), np.sum(v * ns, axis=1)
             lift_alpha = None
             if unsteady:
-                am, ag, rate = flight.unsteady_angles(
-                    uc, un, xs @ wind_b, ns @ wind_b, t.chord_m
-                )
+                am, ag, rate = flight.unsteady_angles(uc, un, xs @ wind_b, ns @ wind_b, t.chord_m)
                 k = self._slots[slot]
                 x = self.lag.steady_states(am, ag) if isinstance(lag, str) else lag[:, k]
                 lift_alpha, self.last_lag_dot[:, k] = self.lag.evaluate(am, ag, x, rate)
@@ -370,9 +368,7 @@ class AircraftModal:
             u[0], u[1] = z[2], z[1]
             C = flight.attitude(0.0, z[0], 0.0)
             steady = "steady" if self.lag is not None else None
-            return self.forces(C, np.array([U, 0.0, 0.0]), np.zeros(3), q, 0 * q, u, steady)[
-                rows
-            ]
+            return self.forces(C, np.array([U, 0.0, 0.0]), np.zeros(3), q, 0 * q, u, steady)[rows]
 
         scale = 1.0
         for it in range(max_iter):

@@ -307,7 +307,9 @@ class AngleLag:
         """(n_terms, n) states at rest: α/β_i, then α_g/γ_j."""
         a = np.atleast_1d(np.asarray(alpha_rad, dtype=float))
         g = np.broadcast_to(np.asarray(gust_alpha_rad, dtype=float), a.shape)
-        return np.vstack([a[None, :] / self.lag_rate[:, None], g[None, :] / self.gust_rate[:, None]])
+        return np.vstack(
+            [a[None, :] / self.lag_rate[:, None], g[None, :] / self.gust_rate[:, None]]
+        )
 
     def evaluate(
         self, alpha_rad: ArrayLike, gust_alpha_rad: ArrayLike, states: ArrayLike, rate_per_s
