@@ -7,7 +7,8 @@ signals of thesis chapter 4 (docs/aircraft_study.md).
 - **Perturbation state** (:class:`FlightStateReader`): the named states of the linear model
   (:func:`avc_mj.mj.aircraft_trim.linearize`), measured nonlinearly: R = position minus the
   trimmed path (V t, 0, 0); Euler angles of C = R_z(ψ) R_{−y}(θ) R_x(φ) minus the trim
-  pitch; hinge angles minus trim; V_b = Cᵀ ṙ − C0ᵀ (V, 0, 0); ω; hinge rates.
+  pitch; hinge angles minus trim; V_b = Cᵀ ṙ − C0ᵀ (V, 0, 0); ω; hinge rates; with the
+  unsteady theory the lag states (``act``) minus their trim values.
 - **Gust** (:class:`AircraftGust`): a frozen field w(x, y) = g(x) f(|y|/L) (× sign for the
   antisymmetric case, right wing up), vertical or lateral (+y); every strip sees it at the
   world x of its rate point, so the tail meets it 10 m (0.4 s at 25 m/s) after the wing.
@@ -147,9 +148,12 @@ class FlightStateReader:
             + sig.family(sig.BODY_RATE, 3)
             + [sig.indexed(sig.JOINT_VELOCITY, j) for j in joints]
         )
+        self.lag_labels = AircraftAero(ac).lag_state_labels()
+        expected += self.lag_labels
         if list(state_names) != expected:
             raise ArgumentError("state_names", list(state_names)[:8], "the linearize() states")
         self.state_names = expected
+        self.act0 = tr.act.copy() if self.lag_labels else np.zeros(0)
         self.c0 = flight.attitude(0.0, tr.pitch_rad, 0.0)
         self.v0b = self.c0.T @ np.array([tr.speed_m_s, 0.0, 0.0])
         self.r0 = tr.qpos[0:3].copy()
@@ -166,7 +170,8 @@ class FlightStateReader:
         e = np.array([phi, theta - self.tr.pitch_rad, psi])
         q = d.qpos[self.wing_q] - self.tr.qpos[self.wing_q]
         vb = c.T @ d.qvel[0:3] - self.v0b
-        return np.concatenate([r, e, q, vb, d.qvel[3:6], d.qvel[self.wing_v]])
+        lag = d.act - self.act0 if self.lag_labels else self.act0
+        return np.concatenate([r, e, q, vb, d.qvel[3:6], d.qvel[self.wing_v], lag])
 
 
 def tip_measures(ac: AircraftMJ, d: mujoco.MjData) -> np.ndarray:
@@ -233,23 +238,26 @@ def gust_columns(
     of g) and the mean world x of each group's rate points at trim (the flight-path
     offset at which the linear model samples g). Central differences of ``qacc`` with
     respect to a uniform wind on each group (weights of :meth:`AircraftGust.strip_weights`);
-    positions do not depend on the wind, so the Galilean column is [0; ∂q̈/∂g].
+    positions do not depend on the wind, so the Galilean column is [0; ∂q̈/∂g] (and
+    ∂(lag states)'/∂g with the unsteady theory: the Küssner states' drive).
     """
     m = ac.model
     cb = AircraftAero(ac)
     d = mujoco.MjData(m)
     y, eta, group = strip_layout(cb, ac)
     weights = gust.strip_weights(y, eta)
-    nv = m.nv
-    cols = np.zeros((2 * nv, 2))
+    nv, na = m.nv, m.na
+    cols = np.zeros((2 * nv + na, 2))
     with installed(cb):
         for g in (0, 1):
             acc = []
             for h in (FD_STEP, -FD_STEP):
                 cb.wind_m_s[:] = np.where((group == g)[:, None], h * weights, 0.0)
                 d.qpos[:], d.qvel[:], d.ctrl[:] = tr.qpos, tr.qvel, tr.ctrl
+                if na:
+                    d.act[:] = tr.act
                 mujoco.mj_forward(m, d)
-                acc.append(d.qacc.copy())
+                acc.append(np.concatenate([d.qacc, d.act_dot]))
             cols[nv:, g] = (acc[0] - acc[1]) / (2 * FD_STEP)
         cb.wind_m_s[:] = 0.0
         d.qpos[:], d.qvel[:], d.ctrl[:] = tr.qpos, tr.qvel, tr.ctrl
@@ -261,7 +269,8 @@ def gust_columns(
     pr = p - t.rate_aft_m[:, None] * xs
     x_wing = float(np.mean(pr[group == 0, 0]) - tr.qpos[0])
     x_tail = float(np.mean(pr[group == 1, 0]) - tr.qpos[0])
-    T = flight.flight_state_transform(tr.pitch_rad, tr.speed_m_s, nv - 6)
+    T = np.eye(2 * nv + na)
+    T[: 2 * nv, : 2 * nv] = flight.flight_state_transform(tr.pitch_rad, tr.speed_m_s, nv - 6)
     return T @ cols, np.array(x_wing), np.array(x_tail)
 
 
@@ -369,6 +378,8 @@ def fly(
     m = ac.model
     d = mujoco.MjData(m)
     d.qpos[:], d.qvel[:], d.ctrl[:] = tr.qpos, tr.qvel, tr.ctrl
+    if m.na:  # the lag states at their steady trim values: no Wagner transient
+        d.act[:] = tr.act
     d.time = 0.0
     cb = AircraftAero(ac)
     y, eta, _ = strip_layout(cb, ac)

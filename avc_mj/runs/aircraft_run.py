@@ -100,7 +100,7 @@ def _bounds(sc: AircraftScenario, tr: MJTrim, inputs: list[str]) -> tuple[np.nda
 def design(sc: AircraftScenario, seed: int | None = None) -> Design:
     """Trim, linearise, design the laws, build the eigenvalue table (pure)."""
     t0 = time.perf_counter()
-    ac = build_aircraft(sc.aircraft)
+    ac = build_aircraft(sc.aircraft, unsteady=sc.aero_theory == "unsteady")
     tr = trim(ac)
     if not tr.converged:
         raise AvcMjError(f"{sc.source}: the aircraft did not trim (residual {tr.residual:.3g})")

@@ -6,7 +6,8 @@ Layout (every key checked by :class:`avc_mj.config.tomlcheck.Table`; defaults in
     name, description, aircraft = "aircraft/thesis_uav.toml", seed [0]
     variants = ["open_loop", "piezo_damping", "lqr", "lqr_piezo"]   [all four]
     [model]       segments [the aircraft file's]
-    [aero]        theory ["quasi_steady"]  (the only aircraft theory today)
+    [aero]        theory ["quasi_steady"] | "unsteady" (lag states on every strip,
+                  docs/aircraft.md "Unsteady strips")
     [simulation]  duration_s, sample_period_s [0.01], frame_period_s [0.05],
                   max_hinge_angle_rad [1.0], max_tip_twist_rad [0.5] (beyond: diverged)
     [limits]      thrust_min_n [0], thrust_max_n, elevator_max_rad, aileron_max_rad,
@@ -32,7 +33,7 @@ from avc_mj.config.tomlcheck import Table, load_toml
 from avc_mj.physics.gusts import gust_from_dict
 
 VARIANTS = ("open_loop", "piezo_damping", "lqr", "lqr_piezo")
-AERO_THEORIES = ("quasi_steady",)
+AERO_THEORIES = ("quasi_steady", "unsteady")
 DIRECTIONS = ("vertical", "lateral")
 SYMMETRIES = ("symmetric", "antisymmetric")
 DEFAULT_LQR_INPUTS = ("thrust", "elevator", "aileron", "rudder", "V[*]")
