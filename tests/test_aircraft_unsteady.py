@@ -90,12 +90,13 @@ def test_held_at_trim_stays_there(uav) -> None:
 
 
 def test_fast_lag_limit_gives_the_quasi_steady_eigenvalues(uav) -> None:
-    """Modal aircraft: with every lag rate scaled by 1e5 (the lag states follow α at once)
-    the unsteady model's mechanical eigenvalues are the quasi-steady ones: every
+    """Modal aircraft, circulation lag alone (no non-circulatory terms, which the
+    quasi-steady strips do not have): with every lag rate scaled by 1e5 (the lag states
+    follow α at once) the unsteady model's mechanical eigenvalues are the quasi-steady ones: every
     quasi-steady eigenvalue below 60 rad/s has an unsteady one within 1e-3 of its size
     (the lag error is O(|λ| / (β V/b)) ≈ 1e-4 here)."""
     qs = AircraftModal(uav)
-    un = AircraftModal(uav, unsteady=True)
+    un = AircraftModal(uav, unsteady=True, noncirculatory=False)
     lag = un.lag
     un.lag = replace(lag, lag_rate=1e5 * lag.lag_rate, gust_rate=1e5 * lag.gust_rate)
     lam_qs = np.linalg.eigvals(qs.linearize(qs.trim()).A)
@@ -187,3 +188,33 @@ def test_held_section_lift_follows_wagner(uav) -> None:
             errs.append(np.abs(ratio - wagner_approx(s, JONES_WAGNER)).max())
             mujoco.mj_step(m, d)
     assert max(errs) < 2e-3
+
+
+def test_apparent_mass_mujoco_vs_modal_vs_closed_form() -> None:
+    """The rigid-body block of the apparent mass (MuJoCo: mass matrix with minus without
+    the spatial tendons' armature; modal: ``M_added``): heave = π ρ (b_w² 2L + b_h² s_h)
+    (the wings and the horizontal tail, closed form) to 1e-12; every entry MuJoCo vs modal
+    within 1e-12 of the largest, except roll inertia Σ m y² (segment midpoints vs 64
+    strips: midpoint rule, measured 0.09 %) within 0.5 %; nothing along body x (no
+    chordwise apparent mass)."""
+    cfg = load_aircraft(UAV).with_model(segments=16)
+
+    def full_mass(ac) -> np.ndarray:  # noqa: ANN001
+        d = mujoco.MjData(ac.model)
+        mujoco.mj_forward(ac.model, d)
+        out = np.zeros((ac.model.nv, ac.model.nv))
+        mujoco.mj_fullM(ac.model, d, out)
+        return out
+
+    dm = (full_mass(build_aircraft(cfg, unsteady=True)) - full_mass(build_aircraft(cfg)))[:6, :6]
+    mo = AircraftModal(cfg, unsteady=True).M_added[:6, :6]
+    rho, c = cfg.flight.rho_kg_m3, cfg.wing.structure.sections[0].chord_m
+    ht = cfg.horizontal_tail
+    heave = np.pi * rho * (0.25 * c**2 * 2 * cfg.wing.span_m + 0.25 * ht.chord_m**2 * ht.extent_m)
+    assert dm[2, 2] == pytest.approx(heave, rel=1e-12)
+    assert mo[2, 2] == pytest.approx(heave, rel=1e-12)
+    assert np.abs(dm[0]).max() < 1e-12 and np.abs(mo[0]).max() < 1e-12
+    assert dm[3, 3] == pytest.approx(mo[3, 3], rel=0.005)
+    off = np.ones((6, 6), dtype=bool)
+    off[3, 3] = False
+    assert np.abs(dm - mo)[off].max() < 1e-12 * np.abs(mo).max()

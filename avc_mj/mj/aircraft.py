@@ -42,9 +42,15 @@ from avc_mj.mj.build import (
 )
 from avc_mj.mj.integrator import MJ_INTEGRATORS, apply_timestep
 from avc_mj.mj.unsteady import LAG_RATE_DT
-from avc_mj.physics.flight import combine_masses, rigid_part_masses
+from avc_mj.physics.flight import (
+    StripTable,
+    combine_masses,
+    rigid_part_masses,
+    surface_strips,
+    wing_strip_table,
+)
 from avc_mj.physics.sections import WingSections
-from avc_mj.physics.unsteady import AngleLag
+from avc_mj.physics.unsteady import AngleLag, apparent_mass
 
 #: Time step of a model without hinges (rigid wings). Numerical, not physical: nothing is
 #: stiff, the flight-dynamic time scales are ≥ 0.1 s, and the linearisation inverts the
@@ -59,11 +65,43 @@ SIDES = (("right", 1), ("left", -1))
 #: Name of the lag-state actuator of an unsteady aircraft.
 LAG_ACTUATOR = "aero_lag"
 
+#: Distance (m) of the world sites that point the apparent-mass tendons along each strip's
+#: normal. Numerical: a spatial tendon's direction turns by (distance flown) / this, 1e-10
+#: rad after 100 m of flight, and its armature's centripetal bias is m V^2 / this (1e-10 N).
+FAR_SITE_M = 1e12
+
 
 def strip_count(cfg: AircraftConfig) -> int:
     """Strips of the MuJoCo aircraft's aerodynamics: per side the segments and the root stub,
     then the horizontal and vertical tail strips (:mod:`avc_mj.mj.aircraft_aero`)."""
     return 2 * (cfg.model.segments + 1) + cfg.horizontal_tail.strips + cfg.vertical_tail.strips
+
+
+def aero_strips(
+    cfg: AircraftConfig, strip_lo_m: np.ndarray, strip_hi_m: np.ndarray
+) -> tuple[StripTable, list[str]]:
+    """The strips of the aerodynamics and the names of the bodies that carry them: per side
+    the segments (points relative to each segment's hinge) and the root stub, then the
+    horizontal and vertical tail strips on the fuselage."""
+    ds = cfg.wing.span_m / cfg.model.segments
+    tables, bodies = [], []
+    for side, sign in SIDES:
+        sy = -sign
+        centre = 0.5 * (strip_lo_m + strip_hi_m)
+        # hinge j at the lower edge of strip j (the segment body's origin)
+        pts = np.column_stack([0 * centre, sy * (centre - strip_lo_m), 0 * centre])
+        tables.append(wing_strip_table(cfg, strip_lo_m, strip_hi_m, sign, pts))
+        bodies += [f"{side}_seg{j + 1}" for j in range(len(centre))]
+        stub = wing_strip_table(
+            cfg, np.array([0.0]), np.array([0.5 * ds]), sign, np.array([[0, sy * ds / 4, 0]])
+        )
+        tables.append(stub)
+        bodies.append(f"{side}_stub")
+    for surface in (cfg.horizontal_tail, cfg.vertical_tail):
+        t = surface_strips(surface)
+        tables.append(t)
+        bodies += ["fuselage"] * t.n
+    return StripTable.concatenate(tables), bodies
 
 
 def lag_timestep_limit_s(cfg: AircraftConfig, lag: AngleLag | None = None) -> float:
@@ -96,6 +134,9 @@ class AircraftMJ:
     patch_actuators: list[int] = field(default_factory=list)
     #: The lag-state actuator (unsteady theory), -1 without.
     lag_actuator: int = -1
+    #: Apparent-mass tendons (unsteady theory), one row each: strip site, world site, body,
+    #: and the strip normal in the body frame (columns 3:6) (:func:`set_added_mass_directions`).
+    added_mass: np.ndarray = field(default_factory=lambda: np.zeros((0, 6)))
 
     @property
     def unsteady(self) -> bool:
@@ -214,6 +255,10 @@ def build_aircraft(
         act.actlimited = mujoco.mjtLimited.mjLIMITED_FALSE
         act.ctrllimited = mujoco.mjtLimited.mjLIMITED_FALSE
         spec.option.timestep = min(spec.option.timestep, lag_timestep_limit_s(cfg, lag))
+    nodes = ds * np.arange(1, n + 1)
+    strip_lo, strip_hi = nodes - 0.5 * ds, np.minimum(nodes + 0.5 * ds, wing.span_m)
+    if unsteady:
+        _add_apparent_mass(spec, cfg, strip_lo, strip_hi)
     model = spec.compile()
 
     def bid(name: str) -> int:
@@ -230,8 +275,22 @@ def build_aircraft(
         wings[side] = None if rigid else wing_model_in(spec, model, attached[side])
         if wings[side] is not None:
             patches += list(wings[side].patch_actuator_ids)
-    nodes = ds * np.arange(1, n + 1)
-    return AircraftMJ(
+    added = np.zeros((0, 6))
+    if unsteady:
+        table, names = aero_strips(cfg, strip_lo, strip_hi)
+        rows = []
+        for k, name in enumerate(names):
+            for j in range(2):
+                rows.append(
+                    [
+                        mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, f"am{k}_{j}"),
+                        mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, f"am{k}_{j}_far"),
+                        bid(name),
+                        *table.normal_axis[k],
+                    ]
+                )
+        added = np.array(rows, dtype=float)
+    out = AircraftMJ(
         config=cfg,
         spec=spec,
         model=model,
@@ -241,13 +300,62 @@ def build_aircraft(
         wings=wings,
         segment_bodies=segs,
         stub_bodies={side: bid(f"{side}_stub") for side, _ in SIDES},
-        strip_lo_m=nodes - 0.5 * ds,
-        strip_hi_m=np.minimum(nodes + 0.5 * ds, wing.span_m),
+        strip_lo_m=strip_lo,
+        strip_hi_m=strip_hi,
         thrust_actuator=aid(sig.THRUST),
         control_actuators={k: aid(k) for k in CONTROL_INPUTS},
         patch_actuators=patches,
         lag_actuator=aid(LAG_ACTUATOR) if unsteady else -1,
+        added_mass=added,
     )
+    if unsteady:
+        set_added_mass_directions(out, model.qpos0)
+    return out
+
+
+def _add_apparent_mass(
+    spec: mujoco.MjSpec, cfg: AircraftConfig, strip_lo: np.ndarray, strip_hi: np.ndarray
+) -> None:
+    """The apparent mass of every strip (:func:`avc_mj.physics.unsteady.apparent_mass`) as the
+    armature of two spatial tendons, each from a site on the strip's body to a far world site
+    along the strip's normal: their length rates are the normal velocities of two points
+    ``b / (2√2)`` ahead of and behind the mid-chord, each carrying half the mass, which gives
+    the added mass pi rho b^2 in the section-normal translation of the mid-chord and the
+    pitch inertia pi rho b^4 / 8 about it, and none along the chord or the span (a body mass
+    would add it there too: MuJoCo's body mass is isotropic). No weight (armature)."""
+    table, names = aero_strips(cfg, strip_lo, strip_hi)
+    body = apparent_mass(cfg.flight.rho_kg_m3, 0.5 * table.chord_m, table.mid_fwd_m)
+    r = 0.5 * table.chord_m / np.sqrt(8.0)
+    for k, name in enumerate(names):
+        half = 0.5 * float(body.mass_kg_m[k] * table.width_m[k])
+        if half <= 0.0:
+            continue
+        sb = spec.body(name)
+        for j, sign in enumerate((1.0, -1.0)):
+            local = table.point_m[k] + (table.mid_fwd_m[k] + sign * r[k]) * table.chord_axis[k]
+            sb.add_site(name=f"am{k}_{j}", pos=local, size=[1e-3, 0, 0])
+            spec.worldbody.add_site(name=f"am{k}_{j}_far", pos=[0.0, 0.0, FAR_SITE_M])
+            tendon = spec.add_tendon(name=f"am{k}_{j}")
+            tendon.wrap_site(f"am{k}_{j}")
+            tendon.wrap_site(f"am{k}_{j}_far")
+            tendon.armature = half
+
+
+def set_added_mass_directions(ac: AircraftMJ, qpos: np.ndarray) -> None:
+    """Point the apparent-mass tendons along the strips' normals at ``qpos`` (the world sites
+    moved to :data:`FAR_SITE_M` along each normal; model parameters, changed in place). A
+    linearisation about that state is then exact (at rest ∂M/∂q does not enter); a run keeps
+    the directions of its start (the deformation changes them to second order)."""
+    m = ac.model
+    if not len(ac.added_mass):
+        return
+    d = mujoco.MjData(m)
+    d.qpos[:] = qpos
+    mujoco.mj_kinematics(m, d)
+    for row in ac.added_mass:
+        s, far, b = int(row[0]), int(row[1]), int(row[2])
+        normal = d.xmat[b].reshape(3, 3) @ row[3:6]
+        m.site_pos[far] = d.site_xpos[s] + FAR_SITE_M * normal
 
 
 def _weld_wings(spec: mujoco.MjSpec) -> None:

@@ -26,8 +26,9 @@ derivatives go to ``act_dot``. Then the callback runs in ``mjcb_act_dyn`` (the a
 stage), not in ``mjcb_passive``: ``mjd_transitionFD`` skips the passive stage when it
 perturbs ``act`` or ``ctrl``, so a load that depends on them must be computed there
 (UNSTEADY_AERO.md); ``xfrc_applied`` written there is still summed in the same step
-(``mj_fwdAcceleration``). No apparent mass and no non-circulatory rate terms (the aircraft's
-quasi-steady strips have none either; docs/aircraft.md).
+(``mj_fwdAcceleration``). The non-circulatory velocity terms
+(:func:`avc_mj.physics.flight.unsteady_rate_loads`) are added at the a.c.; the apparent mass
+is the armature of the aircraft's spatial tendons (:func:`avc_mj.mj.aircraft.build_aircraft`).
 """
 
 from __future__ import annotations
@@ -37,7 +38,7 @@ from collections.abc import Callable
 import mujoco
 import numpy as np
 
-from avc_mj.mj.aircraft import SIDES, AircraftMJ
+from avc_mj.mj.aircraft import AircraftMJ, aero_strips
 from avc_mj.physics import flight
 from avc_mj.physics.unsteady import AngleLag
 
@@ -54,26 +55,10 @@ class AircraftAero:
         self._address = m._address
         cfg = ac.config
         self.rho_kg_m3 = cfg.flight.rho_kg_m3
-        ds = cfg.wing.span_m / cfg.model.segments
-        tables, bodies = [], []
-        for side, sign in SIDES:
-            sy = -sign
-            hinge = ac.strip_lo_m  # hinge j at the lower edge of strip j (body origin)
-            centre = 0.5 * (ac.strip_lo_m + ac.strip_hi_m)
-            pts = np.column_stack([0 * centre, sy * (centre - hinge), 0 * centre])
-            tables.append(flight.wing_strip_table(cfg, ac.strip_lo_m, ac.strip_hi_m, sign, pts))
-            bodies += list(ac.segment_bodies[side])
-            stub = flight.wing_strip_table(
-                cfg, np.array([0.0]), np.array([0.5 * ds]), sign, np.array([[0, sy * ds / 4, 0]])
-            )
-            tables.append(stub)
-            bodies.append(ac.stub_bodies[side])
-        for surface in (cfg.horizontal_tail, cfg.vertical_tail):
-            t = flight.surface_strips(surface)
-            tables.append(t)
-            bodies += [ac.body_id] * t.n
-        self.table = flight.StripTable.concatenate(tables)
-        self.bodies = np.array(bodies, dtype=int)
+        self.table, names = aero_strips(cfg, ac.strip_lo_m, ac.strip_hi_m)
+        self.bodies = np.array(
+            [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, n) for n in names], dtype=int
+        )
         self.root_body = int(m.body_rootid[ac.body_id])
         self._ctrl = [ac.control_actuators[k] for k in ("elevator", "aileron", "rudder")]
         self._gust = ac.control_actuators["w_gust"]
@@ -173,6 +158,13 @@ class AircraftAero:
             t.dcd_per_rad,
             lift_alpha,
         )
+        if self.lag is not None:  # non-circulatory velocity terms, at the a.c.
+            pitch_rate = np.sum(cvel[:, :3] * np.cross(xs, ns), axis=1)
+            f_nc, m_nc = flight.unsteady_rate_loads(
+                t, self.rho_kg_m3, rate * 0.5 * t.chord_m, pitch_rate
+            )
+            fn = fn + f_nc
+            mo = mo + m_nc
         self.last_alpha_rad[:] = alpha
         F = (fc[:, None] * xs + fn[:, None] * ns) * t.width_m[:, None]
         tau = (mo * t.width_m)[:, None] * np.cross(xs, ns)

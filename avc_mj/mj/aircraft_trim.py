@@ -32,7 +32,7 @@ import mujoco
 import numpy as np
 
 from avc_mj.controllers import signals as sig
-from avc_mj.mj.aircraft import CONTROL_INPUTS, AircraftMJ
+from avc_mj.mj.aircraft import CONTROL_INPUTS, AircraftMJ, set_added_mass_directions
 from avc_mj.mj.aircraft_aero import AircraftAero
 from avc_mj.mj.callbacks import installed
 from avc_mj.mj.integrator import temporary_options
@@ -147,6 +147,7 @@ def trim(
         cb.rho_kg_m3 = rho0
     state(z)
     if ac.unsteady:
+        set_added_mass_directions(ac, d.qpos)  # the apparent mass along the trimmed normals
         with installed(cb):
             cb.start_at_rest(d)
     return MJTrim(

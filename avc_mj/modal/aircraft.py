@@ -24,7 +24,8 @@ vertical tail, in that order) carries the lag states of
 the gust's increment), the same per-strip law as the MuJoCo aircraft's; trim holds them at
 their steady values (so it is the quasi-steady trim) and the linear model appends them,
 named ``x_w1[k]`` ... ``x_g2[k]``, to the flight states: the augmented state space
-[ξ, ξ̇, lag states].
+[ξ, ξ̇, lag states]. The strips' non-circulatory velocity terms are part of the forces and
+their apparent mass (:attr:`M_added`, section-normal only) of the linear model's inertia.
 """
 
 from __future__ import annotations
@@ -41,7 +42,7 @@ from avc_mj.modal.model import ModalModel
 from avc_mj.physics import flight
 from avc_mj.physics.sections import lowest_omega
 from avc_mj.physics.shapes import bending_shape, torsion_shape
-from avc_mj.physics.unsteady import AngleLag
+from avc_mj.physics.unsteady import AngleLag, apparent_mass
 
 
 def skew(v: np.ndarray) -> np.ndarray:
@@ -91,6 +92,9 @@ class AircraftModal:
         False: no gravity (in vacuo).
     unsteady : bool
         Lag states on every strip (module docstring).
+    noncirculatory : bool
+        With ``unsteady``: the non-circulatory terms (velocity terms and apparent mass);
+        False leaves the circulation lag alone (its fast-lag limit is the quasi-steady model).
     """
 
     def __init__(
@@ -99,9 +103,11 @@ class AircraftModal:
         rigid: bool = False,
         gravity: bool = True,
         unsteady: bool = False,
+        noncirculatory: bool = True,
     ) -> None:
         self.cfg = cfg
         self.lag = AngleLag.of() if unsteady else None
+        self.noncirculatory = bool(unsteady and noncirculatory)
         self.rigid = rigid
         self.g = cfg.flight.gravity_m_s2 if gravity else 0.0
         mm = cfg.model
@@ -228,6 +234,38 @@ class AircraftModal:
         # strip slots of the lag states: right wing, left wing, tails
         self._slots = {1: slice(0, n), -1: slice(n, 2 * n), 0: slice(2 * n, 2 * n + self.tails.n)}
         self.n_strips = 2 * n + self.tails.n
+        self.M_added = np.zeros((self.n, self.n))
+        if self.noncirculatory:
+            self._added_mass()
+
+    def _added_mass(self) -> None:
+        """The apparent mass of every strip (:func:`avc_mj.physics.unsteady.apparent_mass`),
+        as two points b/(2√2) ahead of and behind the mid-chord with half the mass each,
+        moving along the section normal only (the MuJoCo aircraft's spatial tendons):
+        ``M_added = Σ m_j (nᵀ J_j)ᵀ (nᵀ J_j)``, undeformed geometry. No weight."""
+        rho = self.cfg.flight.rho_kg_m3
+        xhat = skew(np.array([1.0, 0.0, 0.0]))
+        groups = [(self.wing_tables[side], side) for side in (1, -1)] + [(self.tails, 0)]
+        for t, side in groups:
+            ns = t.n
+            J0 = np.zeros((ns, 3, self.n))
+            J1 = np.zeros((ns, 3, self.n))
+            J0[:, :, :3] = np.eye(3)
+            J0[:, :, 3:6] = -skew(t.point_m)
+            J1[:, :, 3:6] = -skew(t.chord_axis)
+            if side != 0:
+                A, G = self.wing_shapes[side]
+                J0[:, :, self._cols(side)] = A
+                J1[:, :, self._cols(side)] = -xhat @ G
+            body = apparent_mass(rho, 0.5 * t.chord_m, t.mid_fwd_m)
+            r = 0.5 * t.chord_m / np.sqrt(8.0)
+            for sign in (1.0, -1.0):
+                xc = t.mid_fwd_m + sign * r
+                J = J0 + xc[:, None, None] * J1
+                row = np.einsum("ki,kin->kn", t.normal_axis, J)
+                w = 0.5 * body.mass_kg_m * t.width_m
+                self.M_added += (row * w[:, None]).T @ row
+        self.M_added = 0.5 * (self.M_added + self.M_added.T)
 
     @property
     def n_lag_states(self) -> int:
@@ -269,10 +307,11 @@ class AircraftModal:
             self.last_lag = np.zeros((self.lag.n_terms, self.n_strips))
             self.last_lag_dot = np.zeros_like(self.last_lag)
 
-        def loads(t: flight.StripTable, xs, ns, v, slot: int):  # noqa: ANN001, ANN202
+        def loads(t: flight.StripTable, xs, ns, v, slot: int, omega):  # noqa: ANN001, ANN202
             """Strip force, couple and a.c. arm from the rate point's air velocity v."""
             uc, un = np.sum(v * xs, axis=1), np.sum(v * ns, axis=1)
             lift_alpha = None
+            rate = None
             if unsteady:
                 am, ag, rate = flight.unsteady_angles(uc, un, xs @ wind_b, ns @ wind_b, t.chord_m)
                 k = self._slots[slot]
@@ -295,6 +334,10 @@ class AircraftModal:
                 t.dcd_per_rad,
                 lift_alpha,
             )
+            if rate is not None and self.noncirculatory:  # velocity terms, at the a.c.
+                pitch_rate = np.sum(omega * np.cross(xs, ns), axis=1)
+                f_nc, m_nc = flight.unsteady_rate_loads(t, rho, rate * 0.5 * t.chord_m, pitch_rate)
+                fn, mo = fn + f_nc, mo + m_nc
             F = (fc[:, None] * xs + fn[:, None] * ns) * t.width_m[:, None]
             tau = (mo * t.width_m)[:, None] * np.cross(xs, ns)
             arm = t.ac_fwd_m[:, None] * xs
@@ -303,7 +346,9 @@ class AircraftModal:
         # tails: rigid, in body axes
         t = self.tails
         pr = t.point_m - t.rate_aft_m[:, None] * t.chord_axis
-        F, tau, arm = loads(t, t.chord_axis, t.normal_axis, vb + np.cross(omega_b, pr), 0)
+        F, tau, arm = loads(
+            t, t.chord_axis, t.normal_axis, vb + np.cross(omega_b, pr), 0, omega_b[None, :]
+        )
         Q[:3] += F.sum(0)
         Q[3:6] += (np.cross(t.point_m + arm, F) + tau).sum(0)
         for side in (1, -1):
@@ -318,7 +363,7 @@ class AircraftModal:
             # velocity of the rate point: body motion + elastic rates (linear kinematics)
             pr = p - t.rate_aft_m[:, None] * xs
             vel = vb + np.cross(omega_b, pr) + A @ qds - t.rate_aft_m[:, None] * np.cross(rho_d, xs)
-            F, tau, arm = loads(t, xs, ns, vel, side)
+            F, tau, arm = loads(t, xs, ns, vel, side, omega_b[None, :] + rho_d)
             Q[:3] += F.sum(0)
             Q[3:6] += (np.cross(p + arm, F) + tau).sum(0)
             Q[cols] += np.einsum("kin,ki->n", A, F) + np.einsum(
@@ -403,7 +448,7 @@ class AircraftModal:
         C0 = flight.attitude(0.0, trim.pitch_rad, 0.0)
         u0 = np.zeros(self.n_inputs)
         u0[0], u0[1] = trim.thrust_n, trim.elevator_rad
-        Minv = np.linalg.inv(self.M[np.ix_(keep, keep)])
+        Minv = np.linalg.inv((self.M + self.M_added)[np.ix_(keep, keep)])
         na = self.n_lag_states
         if na and trim.lag is None:
             raise AvcMjError("unsteady linearize: the trim holds no lag states")

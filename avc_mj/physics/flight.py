@@ -26,6 +26,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from avc_mj.physics.unsteady import noncirculatory_rate_loads
+
 FloatArray = NDArray[np.float64]
 
 #: Control-surface channels of a strip (index into the control vector
@@ -92,6 +94,20 @@ def strip_forces(
     return alpha, f_chord, f_normal, moment
 
 
+def unsteady_rate_loads(
+    table: StripTable, rho_kg_m3: float, speed_m_s: FloatArray, pitch_rate_rad_s: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """Non-circulatory velocity terms of the unsteady theory per unit span
+    (:func:`avc_mj.physics.unsteady.noncirculatory_rate_loads`): the force along the section
+    normal and the couple about the a.c. (leading edge up) that, applied at the a.c. like the
+    circulatory loads, give the theory's lift and moment about the elastic axis.
+    ``pitch_rate_rad_s``: the section's rate about chord × normal (leading edge up)."""
+    lift, moment_ea = noncirculatory_rate_loads(
+        rho_kg_m3, speed_m_s, 0.5 * table.chord_m, table.mid_fwd_m, pitch_rate_rad_s
+    )
+    return lift, moment_ea - table.ac_fwd_m * lift
+
+
 def unsteady_angles(
     u_chord_m_s: FloatArray,
     u_normal_m_s: FloatArray,
@@ -132,7 +148,7 @@ class StripTable:
     centre; ``chord_axis`` points to the leading edge, ``normal_axis`` is the direction of
     positive lift at zero angle of attack; the leading-edge-up moment axis is
     chord × normal. Offsets along the chord: the a.c. lies ``ac_fwd_m`` ahead of the
-    point, the rate point ``rate_aft_m`` behind it.
+    point, the rate point ``rate_aft_m`` behind it, the mid-chord ``mid_fwd_m`` ahead of it.
     """
 
     point_m: FloatArray
@@ -151,6 +167,7 @@ class StripTable:
     dcl_per_rad: FloatArray
     dcm_per_rad: FloatArray
     dcd_per_rad: FloatArray
+    mid_fwd_m: FloatArray
 
     @property
     def n(self) -> int:
@@ -199,6 +216,7 @@ def surface_strips(surface, which: str = "body") -> StripTable:  # noqa: ANN001
         dcl_per_rad=surface.control_lift_per_rad * ones,
         dcm_per_rad=surface.control_moment_per_rad * ones,
         dcd_per_rad=surface.control_drag_per_rad * ones,
+        mid_fwd_m=(surface.elastic_axis_chord - 0.5) * c * ones,
     )
 
 
@@ -244,6 +262,7 @@ def wing_strip_table(
         dcl_per_rad=a.lift_per_rad * ones,
         dcm_per_rad=a.moment_per_rad * ones,
         dcd_per_rad=a.drag_per_rad * ones,
+        mid_fwd_m=(ea - 0.5) * chord,
     )
 
 

@@ -339,3 +339,31 @@ def unsteady_model(
 ) -> UnsteadyStripModel:
     """The unsteady model without the constant (aileron) terms, for linear analysis."""
     return UnsteadyStripModel(replace(params, aileron=None), chord_m, elastic_axis_chord, **kwargs)
+
+
+def noncirculatory_rate_loads(
+    rho_kg_m3: float,
+    speed_m_s: ArrayLike,
+    semichord_m: ArrayLike,
+    mid_fwd_m: ArrayLike,
+    twist_rate_rad_s: ArrayLike,
+) -> tuple[FloatArray, FloatArray]:
+    """Theodorsen's non-circulatory velocity terms per unit span (module docstring):
+    lift ``pi rho b^2 V theta_dot`` and moment about the EA
+    ``-pi rho b^3 V (1/2 - a) theta_dot`` (a = EA aft of mid-chord in semichords, so the
+    mid-chord is ``a b = mid_fwd_m`` ahead of the EA). The same formulas as
+    :class:`~avc_mj.physics.aero.StripLoadEvaluator`'s rate terms, for strips whose speed
+    and geometry vary (the aircraft's)."""
+    b = np.asarray(semichord_m, dtype=float)
+    a_semi = np.asarray(mid_fwd_m, dtype=float) / b
+    k = np.pi * rho_kg_m3 * np.asarray(speed_m_s, dtype=float) * b**2
+    rate = np.asarray(twist_rate_rad_s, dtype=float)
+    return k * rate, -k * b * (0.5 - a_semi) * rate
+
+
+def apparent_mass(rho_kg_m3: float, semichord_m: ArrayLike, mid_fwd_m: ArrayLike) -> AddedBody:
+    """The apparent mass per unit span as a rigid added body (module docstring): pi rho b^2
+    at the mid-chord (``mid_fwd_m`` ahead of the EA), pitch inertia pi rho b^4 / 8 about it."""
+    b = np.asarray(semichord_m, dtype=float)
+    off = np.broadcast_to(np.asarray(mid_fwd_m, dtype=float), b.shape).copy()
+    return AddedBody(np.pi * rho_kg_m3 * b**2, off, np.pi * rho_kg_m3 * b**4 / 8.0)
