@@ -60,10 +60,11 @@ def test_every_closed_loop_eigenvalue_in_the_left_half_plane(small) -> None:
     for k in ("lqr", "lqr_piezo"):
         assert des.closed_loop_max_real[k] < -0.1, k
         assert des.sampled_radius[k] < 1.0
-    # honest: with quasi-steady air the open loop flutters (twist modes, Re ≈ +2.16 1/s)
-    assert des.closed_loop_max_real["open_loop"] > 1.0
-    # piezo damping alone removes the flutter but cannot move the neutral flight roots
-    # (position, heading): its largest Re is numerically zero
+    # unsteady air (the shipped theory): the open loop does not flutter (with quasi-steady
+    # air its twist modes do, Re ≈ +2.16 1/s); neither it nor piezo damping can move the
+    # neutral flight roots (position, heading): their largest Re is numerically zero
+    # (measured 2e-11; 1e-6 is the FD linearisation's noise floor)
+    assert abs(des.closed_loop_max_real["open_loop"]) < 1e-6
     assert abs(des.closed_loop_max_real["piezo_damping"]) < 1e-6
     for loop in ("lqr", "lqr_piezo"):
         assert all(e["real"] < 0 for e in des.eigen[loop])

@@ -105,14 +105,21 @@ def eigen_table(
 
 
 def table_markdown(table: dict[str, list[dict]], max_omega_rad_s: float) -> str:
-    """The eigenvalue table as Markdown: per loop, every mode with ω ≤ the bound."""
+    """The eigenvalue table as Markdown: per loop, every mode with ω ≤ the bound (the
+    aerodynamic lag modes of the unsteady theory counted, not listed: they are the strips'
+    own lag states, real and damped)."""
     lines = []
     for loop, modes in table.items():
-        lines.append(f"\n**{loop}** (modes with ω ≤ {max_omega_rad_s:g} rad/s)\n")
+        lag = [e for e in modes if e["group"] == "aero lag" and e["omega_rad_s"] <= max_omega_rad_s]
+        note = ""
+        if lag:
+            worst = max(e["real"] for e in lag)
+            note = f"; {len(lag)} aero-lag modes not listed, largest Re {worst:.4g} 1/s"
+        lines.append(f"\n**{loop}** (modes with ω ≤ {max_omega_rad_s:g} rad/s{note})\n")
         lines.append("| mode | Re λ (1/s) | Im λ (rad/s) | ω (rad/s) | ζ |")
         lines.append("|---|---|---|---|---|")
         for e in modes:
-            if e["omega_rad_s"] > max_omega_rad_s:
+            if e["omega_rad_s"] > max_omega_rad_s or e["group"] == "aero lag":
                 continue
             lines.append(
                 f"| {e['label']} | {e['real']:.4g} | {e['imag']:.4g} | "
