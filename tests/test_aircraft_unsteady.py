@@ -50,8 +50,9 @@ def test_angle_lag_is_the_wing_model_divided_by_v() -> None:
 
 def test_trim_with_steady_lag_states_is_the_quasi_steady_trim(uav) -> None:
     """Both models: the unsteady trim (lag states at their steady values) equals the
-    quasi-steady trim to round-off (measured ≤ 3e-15 relative; tolerance 1e-9 for the
-    Newton iteration's last step, 1e-9 rad)."""
+    quasi-steady trim (measured: modal 3e-15, MuJoCo 2e-12 relative, the apparent-mass
+    tendons' centripetal bias m V² / FAR_SITE_M; tolerance 1e-9, the Newton iteration's
+    last step, and 1e-9 rad)."""
     qs = trim(build_aircraft(uav))
     ac = build_aircraft(uav, unsteady=True)
     un = trim(ac)

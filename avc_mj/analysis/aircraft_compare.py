@@ -7,8 +7,8 @@ the phugoid, the faster the short period; lateral: the pair is the dutch roll, t
 real root the roll, the slowest the spiral. Wing modes: the kind (flap, twist, lag) with
 the largest share, symmetric when the right and left wing states move alike, else
 antisymmetric, numbered by frequency within their kind and symmetry. With lag states
-(unsteady theory) a mode whose lag states dominate (:func:`lag_share` > :data:`LAG_SHARE`) is an
-``aero lag`` mode.
+(unsteady theory) a mode whose participation factors lie mostly in the lag states
+(:func:`lag_participation` > :data:`LAG_PARTICIPATION`) is an ``aero lag`` mode.
 """
 
 from __future__ import annotations
@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import control
 import mujoco
 import numpy as np
+import scipy.linalg
 
 from avc_mj.config.aircraft import AircraftConfig
 from avc_mj.controllers import signals as sig
@@ -29,9 +30,9 @@ from avc_mj.physics.unsteady import AngleLag
 
 #: |λ| below this (1/s) is a neutral root (position, heading): numerical zero.
 NEUTRAL_RAD_S = 1e-4
-#: A mode is an aerodynamic-lag mode when :func:`lag_share` exceeds this (a heuristic:
-#: measured on the thesis UAV, flight and wing modes ≤ 1.41, lag modes ≥ 1.8).
-LAG_SHARE = 1.6
+#: A mode is an aerodynamic-lag mode when the lag states carry more than this share of its
+#: participation factors (:func:`lag_participation`).
+LAG_PARTICIPATION = 0.5
 FLIGHT_MODES = ("phugoid", "short period", "dutch roll", "roll", "spiral")
 
 
@@ -74,35 +75,22 @@ def modal_flex_states(mo: AircraftModal) -> list[FlexState]:
     return out
 
 
-def lag_weights(sys: control.StateSpace) -> tuple[np.ndarray, np.ndarray]:
-    """Indices of the lag states (``x_w1[k]`` ... ``x_g2[k]``) and their β (or γ): β x is
-    the state's angle of attack at rest."""
+def lag_state_indices(sys: control.StateSpace) -> np.ndarray:
+    """Indices of the lag states (``x_w1[k]`` ... ``x_g2[k]``) of a linear model."""
     lag = AngleLag.of()
-    rates = {f"x_w{i + 1}": r for i, r in enumerate(lag.lag_rate)}
-    rates |= {f"x_g{j + 1}": r for j, r in enumerate(lag.gust_rate)}
-    idx, w = [], []
-    for i, name in enumerate(sys.state_labels):
-        base = name.split("[", 1)[0]
-        if base in rates:
-            idx.append(i)
-            w.append(rates[base])
-    return np.array(idx, dtype=int), np.array(w)
+    tags = {f"x_w{i + 1}" for i in range(lag.n_lag)} | {f"x_g{j + 1}" for j in range(lag.n_gust)}
+    return np.array(
+        [i for i, name in enumerate(sys.state_labels) if name.split("[", 1)[0] in tags],
+        dtype=int,
+    )
 
 
-def lag_share(
-    vec: np.ndarray, flex: list[FlexState], lag_idx: np.ndarray, lag_beta: np.ndarray
-) -> float:
-    """How much a mode is aerodynamic lag: the RMS over the lag states of β x (each one's
-    angle of attack at rest) over the largest of the mode's Euler angles and wing tip
-    rotations (wing states times their :attr:`FlexState.scale`). Mechanical modes give
-    about 1 or less (their lag states follow the motion), the lag states' own modes more."""
-    if not len(lag_idx):
-        return 0.0
-    scale = np.array([f.scale for f in flex])
-    angles = np.abs(np.r_[vec[3:6], vec[6 : 6 + len(flex)] * scale])
-    top = float(angles.max()) if angles.size else 0.0
-    lag = float(np.sqrt(np.mean(np.abs(lag_beta * vec[lag_idx]) ** 2)))
-    return lag / top if top > 0.0 else np.inf
+def lag_participation(left: np.ndarray, right: np.ndarray, lag_idx: np.ndarray) -> np.ndarray:
+    """Share of the lag states in each mode's participation factors |l_ik r_ik| (left and
+    right eigenvectors in columns; unit-free, each mode's factors sum to 1 after scaling)."""
+    p = np.abs(np.conj(left) * right)
+    total = p.sum(axis=0)
+    return p[lag_idx].sum(axis=0) / np.where(total > 0.0, total, 1.0)
 
 
 def label_modes(
@@ -118,10 +106,15 @@ def label_modes(
     |λ|² vᴴ M v into the rigid-body (surge/heave/pitch vs sway/roll/yaw) and the wing
     parts (flap, twist, lag), which is the same measure in both models.
     """
-    lam, vec = np.linalg.eig(sys.A)
+    lag_idx = lag_state_indices(sys)
+    if len(lag_idx):
+        lam, left, vec = scipy.linalg.eig(sys.A, left=True, right=True)
+        lag_part = lag_participation(left, vec, lag_idx)
+    else:
+        lam, vec = np.linalg.eig(sys.A)
+        lag_part = np.zeros(len(lam))
     nf = len(flex)
     nq = 6 + nf
-    lag_idx, lag_beta = lag_weights(sys)
     E = euler_rate_map(0.0, pitch_rad, 0.0)
     out = []
     for k in np.argsort(np.abs(lam)):
@@ -138,7 +131,7 @@ def label_modes(
         entry["damping_ratio"] = float(-lk.real / abs(lk)) if abs(lk) > 0 else float("nan")
         if abs(lk) < NEUTRAL_RAD_S:
             entry["label"], entry["group"] = "neutral", "neutral"
-        elif lag_share(vec[:, k], flex, lag_idx, lag_beta) > LAG_SHARE:
+        elif lag_part[k] > LAG_PARTICIPATION:
             entry["label"], entry["group"] = "aero lag", "aero lag"
         elif e_flex > e_long + e_lat:
             kinds: dict[str, float] = {}

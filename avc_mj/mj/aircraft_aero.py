@@ -38,6 +38,7 @@ from collections.abc import Callable
 import mujoco
 import numpy as np
 
+from avc_mj.core.errors import AvcMjError
 from avc_mj.mj.aircraft import AircraftMJ, aero_strips
 from avc_mj.physics import flight
 from avc_mj.physics.unsteady import AngleLag
@@ -79,8 +80,8 @@ class AircraftAero:
             self.act_adr = int(m.actuator_actadr[ac.lag_actuator])
             self.act_num = int(m.actuator_actnum[ac.lag_actuator])
             if self.act_num != self.lag.n_terms * self.table.n:
-                raise ValueError(
-                    f"lag actuator holds {self.act_num} states, expected "
+                raise AvcMjError(
+                    f"aircraft '{cfg.name}': lag actuator holds {self.act_num} states, expected "
                     f"{self.lag.n_terms * self.table.n}"
                 )
         #: Motion's angle and the wind's increment of each strip, from the last call (rad).
