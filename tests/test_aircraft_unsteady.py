@@ -15,7 +15,7 @@ from avc_mj.analysis.aircraft_compare import FLIGHT_MODES, flight_mode, modal_re
 from avc_mj.config.aircraft import load_aircraft
 from avc_mj.mj.aircraft import build_aircraft
 from avc_mj.mj.aircraft_aero import AircraftAero
-from avc_mj.mj.aircraft_trim import trim
+from avc_mj.mj.aircraft_trim import linearize, trim
 from avc_mj.mj.callbacks import installed
 from avc_mj.modal.aircraft import AircraftModal
 from avc_mj.physics.theodorsen import JONES_WAGNER, wagner_approx
@@ -219,3 +219,30 @@ def test_apparent_mass_mujoco_vs_modal_vs_closed_form() -> None:
     off = np.ones((6, 6), dtype=bool)
     off[3, 3] = False
     assert np.abs(dm - mo)[off].max() < 1e-12 * np.abs(mo).max()
+
+
+def test_gust_input_drives_the_kussner_states_only(uav) -> None:
+    """The linear models' w_gust column (rigid aircraft, so every strip's normal is the
+    body's): on each Küssner row ∂x_g'/∂w = (V/b)(∂α_g/∂w) = (V/b)(1/V) = 1/b exactly
+    (closed form: ∂α/∂w = (u_c n_z − u_n x_z)/V² = 1/V in level flight on the horizontal
+    strips, 0 on the vertical tail, whose normal is along y); zero on the Wagner
+    rows (the motion's angle does not see the wind). MuJoCo (mjd_transitionFD) within 1e-6
+    relative (its finite-difference step), modal within 1e-6."""
+    ac = build_aircraft(uav, rigid=True, unsteady=True)
+    mj = linearize(ac, trim(ac))
+    mo = AircraftModal(uav, rigid=True, unsteady=True)
+    lin_mo = mo.linearize(mo.trim())
+    t_mj = AircraftAero(ac).table
+    tables = [mo.wing_tables[1], mo.wing_tables[-1], mo.tails]
+    # per strip: 1/b on the horizontal strips, 0 on the vertical tail (normal along y)
+    g_mj = t_mj.normal_axis[:, 2] / (0.5 * t_mj.chord_m)
+    g_mo = np.concatenate([t.normal_axis[:, 2] / (0.5 * t.chord_m) for t in tables])
+    for sys, expected in ((mj, g_mj), (lin_mo, g_mo)):
+        names = list(sys.state_labels)
+        col = sys.B[:, list(sys.input_labels).index("w_gust")]
+        for tag in ("x_g1", "x_g2"):
+            rows = [i for i, n in enumerate(names) if n.startswith(tag + "[")]
+            np.testing.assert_allclose(col[rows], expected, rtol=1e-6, atol=1e-9)
+        for tag in ("x_w1", "x_w2"):
+            rows = [i for i, n in enumerate(names) if n.startswith(tag + "[")]
+            assert np.abs(col[rows]).max() < 1e-6 * expected.max()
