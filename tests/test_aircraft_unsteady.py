@@ -14,6 +14,7 @@ from conftest import REPO
 from avc_mj.analysis.aircraft_compare import FLIGHT_MODES, flight_mode, modal_result, mujoco_result
 from avc_mj.config.aircraft import load_aircraft
 from avc_mj.mj.aircraft import build_aircraft
+from avc_mj.mj.unsteady import LAG_RATE_DT
 from avc_mj.mj.aircraft_aero import AircraftAero
 from avc_mj.mj.aircraft_trim import linearize, trim
 from avc_mj.mj.callbacks import installed
@@ -72,7 +73,7 @@ def test_held_at_trim_stays_there(uav) -> None:
     """A trimmed unsteady aircraft whose lag states start at their steady values stays at
     trim: act_dot ≈ 0 at the start, and after 0.05 s (500 steps) of mj_step the lag states
     and hinge angles have moved by less than 1e-7 of their size (the trim residual is 1e-8
-    of the weight; the unstable twist mode grows at < 1 /s)."""
+    of the weight; the open loop has no unstable mode, only neutral flight roots)."""
     ac = build_aircraft(uav, unsteady=True)
     tr = trim(ac)
     m = ac.model
@@ -81,7 +82,9 @@ def test_held_at_trim_stays_there(uav) -> None:
     cb = AircraftAero(ac)
     with installed(cb):
         mujoco.mj_forward(m, d)
-        assert np.abs(d.act_dot).max() < 1e-9 * np.abs(tr.act).max() * cb.lag.lag_rate.max() * 100
+        # scale of act_dot: (fastest lag rate) × (largest state); at rest it is round-off
+        scale = m.opt.timestep**-1 * LAG_RATE_DT * np.abs(tr.act).max()
+        assert np.abs(d.act_dot).max() < 1e-12 * scale  # measured 4e-18
         steps = round(0.05 / m.opt.timestep)
         for _ in range(steps):
             mujoco.mj_step(m, d)
