@@ -14,10 +14,10 @@ from conftest import REPO
 from avc_mj.analysis.aircraft_compare import FLIGHT_MODES, flight_mode, modal_result, mujoco_result
 from avc_mj.config.aircraft import load_aircraft
 from avc_mj.mj.aircraft import build_aircraft
-from avc_mj.mj.unsteady import LAG_RATE_DT
 from avc_mj.mj.aircraft_aero import AircraftAero
 from avc_mj.mj.aircraft_trim import linearize, trim
 from avc_mj.mj.callbacks import installed
+from avc_mj.mj.unsteady import LAG_RATE_DT
 from avc_mj.modal.aircraft import AircraftModal
 from avc_mj.physics.theodorsen import JONES_WAGNER, wagner_approx
 from avc_mj.physics.unsteady import AngleLag
