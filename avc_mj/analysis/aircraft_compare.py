@@ -6,7 +6,9 @@ longitudinal (u, w, q, θ) or lateral (v, p, r, φ, ψ); longitudinal pairs: the
 the phugoid, the faster the short period; lateral: the pair is the dutch roll, the fastest
 real root the roll, the slowest the spiral. Wing modes: the kind (flap, twist, lag) with
 the largest share, symmetric when the right and left wing states move alike, else
-antisymmetric, numbered by frequency within their kind and symmetry.
+antisymmetric, numbered by frequency within their kind and symmetry. With lag states
+(unsteady theory) a mode whose participation factors lie mostly in the lag states
+(:func:`lag_participation` > :data:`LAG_PARTICIPATION`) is an ``aero lag`` mode.
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ from dataclasses import dataclass
 import control
 import mujoco
 import numpy as np
+import scipy.linalg
 
 from avc_mj.config.aircraft import AircraftConfig
 from avc_mj.controllers import signals as sig
@@ -23,9 +26,13 @@ from avc_mj.mj.aircraft import build_aircraft, mass_properties
 from avc_mj.mj.aircraft_trim import MJTrim, linearize, tip_of, trim
 from avc_mj.modal.aircraft import AircraftModal, ModalTrim
 from avc_mj.physics.flight import euler_rate_map
+from avc_mj.physics.unsteady import AngleLag
 
 #: |λ| below this (1/s) is a neutral root (position, heading): numerical zero.
 NEUTRAL_RAD_S = 1e-4
+#: A mode is an aerodynamic-lag mode when the lag states carry more than this share of its
+#: participation factors (:func:`lag_participation`).
+LAG_PARTICIPATION = 0.5
 FLIGHT_MODES = ("phugoid", "short period", "dutch roll", "roll", "spiral")
 
 
@@ -68,6 +75,24 @@ def modal_flex_states(mo: AircraftModal) -> list[FlexState]:
     return out
 
 
+def lag_state_indices(sys: control.StateSpace) -> np.ndarray:
+    """Indices of the lag states (``x_w1[k]`` ... ``x_g2[k]``) of a linear model."""
+    lag = AngleLag.of()
+    tags = {f"x_w{i + 1}" for i in range(lag.n_lag)} | {f"x_g{j + 1}" for j in range(lag.n_gust)}
+    return np.array(
+        [i for i, name in enumerate(sys.state_labels) if name.split("[", 1)[0] in tags],
+        dtype=int,
+    )
+
+
+def lag_participation(left: np.ndarray, right: np.ndarray, lag_idx: np.ndarray) -> np.ndarray:
+    """Share of the lag states in each mode's participation factors |l_ik r_ik| (left and
+    right eigenvectors in columns; unit-free, each mode's factors sum to 1 after scaling)."""
+    p = np.abs(np.conj(left) * right)
+    total = p.sum(axis=0)
+    return p[lag_idx].sum(axis=0) / np.where(total > 0.0, total, 1.0)
+
+
 def label_modes(
     sys: control.StateSpace,
     flex: list[FlexState],
@@ -81,7 +106,13 @@ def label_modes(
     |λ|² vᴴ M v into the rigid-body (surge/heave/pitch vs sway/roll/yaw) and the wing
     parts (flap, twist, lag), which is the same measure in both models.
     """
-    lam, vec = np.linalg.eig(sys.A)
+    lag_idx = lag_state_indices(sys)
+    if len(lag_idx):
+        lam, left, vec = scipy.linalg.eig(sys.A, left=True, right=True)
+        lag_part = lag_participation(left, vec, lag_idx)
+    else:
+        lam, vec = np.linalg.eig(sys.A)
+        lag_part = np.zeros(len(lam))
     nf = len(flex)
     nq = 6 + nf
     E = euler_rate_map(0.0, pitch_rad, 0.0)
@@ -100,6 +131,8 @@ def label_modes(
         entry["damping_ratio"] = float(-lk.real / abs(lk)) if abs(lk) > 0 else float("nan")
         if abs(lk) < NEUTRAL_RAD_S:
             entry["label"], entry["group"] = "neutral", "neutral"
+        elif lag_part[k] > LAG_PARTICIPATION:
+            entry["label"], entry["group"] = "aero lag", "aero lag"
         elif e_flex > e_long + e_lat:
             kinds: dict[str, float] = {}
             for f, e in zip(flex, part[6:], strict=True):
@@ -161,8 +194,10 @@ class AircraftResult:
     system: control.StateSpace
 
 
-def mujoco_result(cfg: AircraftConfig, rigid: bool, with_modes: bool = True) -> AircraftResult:
-    ac = build_aircraft(cfg, rigid=rigid)
+def mujoco_result(
+    cfg: AircraftConfig, rigid: bool, with_modes: bool = True, unsteady: bool = False
+) -> AircraftResult:
+    ac = build_aircraft(cfg, rigid=rigid, unsteady=unsteady)
     tr: MJTrim = trim(ac)
     rise, span, twist = tip_of(ac, tr.qpos)
     sys = linearize(ac, tr) if with_modes else None
@@ -189,8 +224,10 @@ def mujoco_result(cfg: AircraftConfig, rigid: bool, with_modes: bool = True) -> 
     )
 
 
-def modal_result(cfg: AircraftConfig, rigid: bool, with_modes: bool = True) -> AircraftResult:
-    mo = AircraftModal(cfg, rigid=rigid)
+def modal_result(
+    cfg: AircraftConfig, rigid: bool, with_modes: bool = True, unsteady: bool = False
+) -> AircraftResult:
+    mo = AircraftModal(cfg, rigid=rigid, unsteady=unsteady)
     tm: ModalTrim = mo.trim()
     rise, _, twist = mo.tip(tm.q)
     sys = mo.linearize(tm) if with_modes else None
@@ -246,9 +283,11 @@ def flight_mode(modes: list[dict], label: str) -> dict | None:
     return None
 
 
-def compare(cfg: AircraftConfig, rigid: bool) -> dict:
-    """MuJoCo vs modal: trim and the flight modes, relative differences."""
-    a, b = mujoco_result(cfg, rigid), modal_result(cfg, rigid)
+def compare(cfg: AircraftConfig, rigid: bool, unsteady: bool = False) -> dict:
+    """MuJoCo vs modal: trim and the flight modes, relative differences (``unsteady``:
+    both with the lag states of the unsteady theory)."""
+    a = mujoco_result(cfg, rigid, unsteady=unsteady)
+    b = modal_result(cfg, rigid, unsteady=unsteady)
     rows = {}
     for key in ("pitch_rad", "elevator_rad", "thrust_n", "tip_rise_m", "tip_twist_rad"):
         x, y = getattr(a, key), getattr(b, key)
@@ -274,6 +313,7 @@ def compare(cfg: AircraftConfig, rigid: bool) -> dict:
     return {
         "aircraft": cfg.name,
         "rigid": rigid,
+        "theory": "unsteady" if unsteady else "quasi_steady",
         "speed_m_s": cfg.flight.speed_m_s,
         "trim": rows,
         "flight_modes": modes,

@@ -12,6 +12,9 @@ section normal. Then
     moment q c² c_m about the a.c., positive leading edge up.
 
 No small-angle assumption: the lift and drag directions rotate with the relative wind.
+Unsteady theory (``[aero] theory = "unsteady"``): c_l takes the lagged angle α_eff of
+:class:`avc_mj.physics.unsteady.AngleLag` (Wagner lag of α, Küssner lag of the gust's part
+of it; :func:`unsteady_angles` splits them), the rest is unchanged.
 Pure numpy, array in, array out; the MuJoCo callback and the modal formulation both call
 :func:`strip_forces`, so their aerodynamics cannot drift apart.
 """
@@ -22,6 +25,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
+
+from avc_mj.physics.unsteady import noncirculatory_rate_loads
 
 FloatArray = NDArray[np.float64]
 
@@ -43,6 +48,7 @@ def strip_forces(
     dcl_per_rad: FloatArray,
     dcm_per_rad: FloatArray,
     dcd_per_rad: FloatArray,
+    lift_alpha_rad: FloatArray | None = None,
 ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
     """Per-unit-span strip loads in the section frame (module docstring).
 
@@ -59,6 +65,10 @@ def strip_forces(
         Control-surface deflection seen by each strip (0 where none).
     dcl_per_rad, dcm_per_rad, dcd_per_rad : array
         Control increments per radian (drag per radian of |δ|).
+    lift_alpha_rad : array, optional
+        The angle of attack in c_l (unsteady theory: the lagged angle α_eff of
+        :class:`avc_mj.physics.unsteady.AngleLag`); default the relative wind's α. The lift
+        stays normal to the relative wind either way.
 
     Returns
     -------
@@ -72,7 +82,8 @@ def strip_forces(
     vt2 = uc * uc + un * un
     vt = np.sqrt(vt2)
     alpha = np.arctan2(-un, uc)
-    cl = cl0 + lift_slope_per_rad * alpha + dcl_per_rad * delta_rad
+    a_lift = alpha if lift_alpha_rad is None else lift_alpha_rad
+    cl = cl0 + lift_slope_per_rad * a_lift + dcl_per_rad * delta_rad
     cd = cd0 + dcd_per_rad * np.abs(delta_rad)
     cm = cm0 + dcm_per_rad * delta_rad
     half_rho_c = 0.5 * rho_kg_m3 * chord_m
@@ -83,6 +94,52 @@ def strip_forces(
     return alpha, f_chord, f_normal, moment
 
 
+def unsteady_rate_loads(
+    table: StripTable, rho_kg_m3: float, speed_m_s: FloatArray, pitch_rate_rad_s: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """Non-circulatory velocity terms of the unsteady theory per unit span
+    (:func:`avc_mj.physics.unsteady.noncirculatory_rate_loads`): the force along the section
+    normal and the couple about the a.c. (leading edge up) that, applied at the a.c. like the
+    circulatory loads, give the theory's lift and moment about the elastic axis.
+    ``pitch_rate_rad_s``: the section's rate about chord × normal (leading edge up)."""
+    lift, moment_ea = noncirculatory_rate_loads(
+        rho_kg_m3, speed_m_s, 0.5 * table.chord_m, table.mid_fwd_m, pitch_rate_rad_s
+    )
+    return lift, moment_ea - table.ac_fwd_m * lift
+
+
+def unsteady_angles(
+    u_chord_m_s: FloatArray,
+    u_normal_m_s: FloatArray,
+    gust_chord_m_s: FloatArray,
+    gust_normal_m_s: FloatArray,
+    chord_m: FloatArray,
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """The drives of the lag states of a strip (unsteady theory).
+
+    Parameters
+    ----------
+    u_chord_m_s, u_normal_m_s : array
+        Air-relative velocity of the rate point, wind included (as :func:`strip_forces`).
+    gust_chord_m_s, gust_normal_m_s : array
+        The wind's part of it (the relative velocity without the wind is u + gust).
+    chord_m : array
+        Chord (b = c/2).
+
+    Returns
+    -------
+    alpha_motion_rad, alpha_gust_rad, rate_per_s : arrays
+        α of the motion alone (still air), the wind's increment α − α_motion, and V_t/b
+        (the lag states' rate; V_t the relative wind speed).
+    """
+    uc = np.asarray(u_chord_m_s, dtype=float)
+    un = np.asarray(u_normal_m_s, dtype=float)
+    alpha = np.arctan2(-un, uc)
+    alpha_m = np.arctan2(-(un + gust_normal_m_s), uc + gust_chord_m_s)
+    rate = np.sqrt(uc * uc + un * un) / (0.5 * np.asarray(chord_m, dtype=float))
+    return alpha_m, alpha - alpha_m, rate
+
+
 @dataclass(frozen=True)
 class StripTable:
     """Strips of rigid surfaces, in the frame of the body that carries them.
@@ -91,7 +148,7 @@ class StripTable:
     centre; ``chord_axis`` points to the leading edge, ``normal_axis`` is the direction of
     positive lift at zero angle of attack; the leading-edge-up moment axis is
     chord × normal. Offsets along the chord: the a.c. lies ``ac_fwd_m`` ahead of the
-    point, the rate point ``rate_aft_m`` behind it.
+    point, the rate point ``rate_aft_m`` behind it, the mid-chord ``mid_fwd_m`` ahead of it.
     """
 
     point_m: FloatArray
@@ -110,6 +167,7 @@ class StripTable:
     dcl_per_rad: FloatArray
     dcm_per_rad: FloatArray
     dcd_per_rad: FloatArray
+    mid_fwd_m: FloatArray
 
     @property
     def n(self) -> int:
@@ -158,6 +216,7 @@ def surface_strips(surface, which: str = "body") -> StripTable:  # noqa: ANN001
         dcl_per_rad=surface.control_lift_per_rad * ones,
         dcm_per_rad=surface.control_moment_per_rad * ones,
         dcd_per_rad=surface.control_drag_per_rad * ones,
+        mid_fwd_m=(surface.elastic_axis_chord - 0.5) * c * ones,
     )
 
 
@@ -203,6 +262,7 @@ def wing_strip_table(
         dcl_per_rad=a.lift_per_rad * ones,
         dcm_per_rad=a.moment_per_rad * ones,
         dcd_per_rad=a.drag_per_rad * ones,
+        mid_fwd_m=(ea - 0.5) * chord,
     )
 
 
