@@ -186,9 +186,11 @@ def test_aileron_effectiveness_error_names_the_wing_file(uav_path):
 
 
 def test_patch_angle_of_90_degrees_is_refused(uav_path):
-    """Issue 16 item 7: at 90° a patch has no moment per volt and, with
-    spanwise_extent = "length", an infinite width/cos β (a LinAlgError in `modes`)."""
-    with pytest.raises(ConfigError) as err:
+    """Issue 16 item 7: at 90° with spanwise_extent = "length" a patch spans an infinite
+    width/cos β (a LinAlgError in `modes`); with "projected" 90° stays a valid wing."""
+    with pytest.raises(ConfigError) as err:  # the shipped wing has spanwise_extent = "length"
         load_wing(uav_path, overrides={"patches": {"angle_deg": 90.0}})
     assert err.value.field == "patches.angle_deg"
     assert "< 90" in err.value.allowed
+    projected = {"angle_deg": 90.0, "spanwise_extent": "projected"}
+    assert load_wing(uav_path, overrides={"patches": projected}).patches is not None

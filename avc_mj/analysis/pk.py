@@ -28,7 +28,7 @@ import scipy.optimize
 from avc_mj.config.aero import AeroParams
 from avc_mj.config.wing import WingConfig
 from avc_mj.core.errors import ArgumentError, AvcMjError
-from avc_mj.modal.aero import unsteady_modal_aero
+from avc_mj.modal.aero import drag_torsion_stiffness, unsteady_modal_aero
 from avc_mj.modal.model import ModalModel
 from avc_mj.physics.theodorsen import JONES_WAGNER, rational_theodorsen, theodorsen
 
@@ -81,7 +81,7 @@ class PkSystem:
         self.c_function = c_function
         self.continuation = continuation
         self.model = ModalModel(wing, bending_modes, torsion_modes)
-        self._memo: dict[float, np.ndarray] = {}
+        self._memo: dict = {}
         m, k = self.model.M, self.model.K
         w2 = np.linalg.eigvals(np.linalg.solve(m, k))
         self._omega0 = np.sort(np.sqrt(np.abs(w2.real)))
@@ -107,9 +107,16 @@ class PkSystem:
         n = mm.n
         a = np.zeros((2 * n, 2 * n), dtype=complex)
         a[:n, n:] = np.eye(n)
-        a[n:, :n] = -np.linalg.solve(m_tot, mm.K - k_c)
+        a[n:, :n] = -np.linalg.solve(m_tot, mm.K + self._drag_stiffness(speed_m_s) - k_c)
         a[n:, n:] = -np.linalg.solve(m_tot, mm.D - aero.d_nc - d_c)
         return a
+
+    def _drag_stiffness(self, speed_m_s: float) -> np.ndarray:
+        key = ("drag", speed_m_s)
+        if key not in self._memo:
+            params = replace(self.params, speed_m_s=speed_m_s)
+            self._memo[key] = drag_torsion_stiffness(self.model, params)
+        return self._memo[key]
 
     def _aero(self, speed_m_s: float):
         key = ("aero", speed_m_s)
@@ -210,6 +217,7 @@ def k_method(system: PkSystem, reduced_frequencies: np.ndarray) -> KMethodResult
     b = system.reference_semichord_m
     v_ref = 1.0
     aero = unsteady_modal_aero(system.model, replace(system.params, speed_m_s=v_ref))
+    k_drag = drag_torsion_stiffness(system.model, replace(system.params, speed_m_s=v_ref))
     circ = aero.circulatory
     mm = system.model
     n = mm.n
@@ -223,6 +231,7 @@ def k_method(system: PkSystem, reduced_frequencies: np.ndarray) -> KMethodResult
         # aero force per unit q at (V = v_ref, ω_ref): k_c + i ω_ref (d_c + d_nc) + ω² m_added
         f_ref = k_c + 1j * omega_ref * (d_c + aero.d_nc)
         a_k = f_ref / omega_ref**2  # K q = ω² (M + M_A) q + f q, f ∝ ω² at fixed k
+        a_k = a_k - k_drag / omega_ref**2  # the drag's geometric stiffness, ∝ V² too
         lam = np.linalg.eigvals(np.linalg.solve(mm.K, mm.M + aero.m_added + a_k))
         omega = 1.0 / np.sqrt(lam.real)
         order = np.argsort(omega)

@@ -431,7 +431,8 @@ def _patch_value(t: Table, key: str) -> float:
 def _read_patches(t: Table, structure: Structure) -> PatchSet:
     count = t.get_int("count", min=1, max=MAX_PATCHES)
     length, width, thickness = (_patch_value(t, k) for k in ("length_m", "width_m", "thickness_m"))
-    angle = math.radians(t.get_float("angle_deg", min=0.0, max=90.0, max_exclusive=True))
+    angle_deg = t.get_float("angle_deg", min=0.0, max=90.0)
+    angle = math.radians(angle_deg)
     ep = _patch_value(t, "youngs_modulus_pa")
     gp = _patch_value(t, "shear_modulus_pa")
     d31 = t.get_float("d31_m_v")
@@ -450,6 +451,13 @@ def _read_patches(t: Table, structure: Structure) -> PatchSet:
         raise t.error("pitch_m", None, "required for more than one patch (or give gap_m)")
     pitch = t.get_float("pitch_m", pitch_default if pitch_default is not None else 0.0, min=0.0)
     extent = t.get_str("spanwise_extent", "projected", choices=("length", "projected"))
+    if extent == "length" and angle_deg >= 90.0:
+        raise t.error(
+            "angle_deg",
+            angle_deg,
+            "an angle < 90 with spanwise_extent = 'length' (the patch then spans "
+            "width / cos(angle), infinite at 90)",
+        )
     kin = t.get_str("twist_kinematics", "beam", choices=("beam", "plate"))
     stiff = t.get_bool("include_stiffness", True)
     t.finish()

@@ -32,6 +32,7 @@ from avc_mj.mj.trim import static_equilibrium
 from avc_mj.mj.unsteady import add_lag_states, deformed_equilibrium, lag_timestep_limit_s
 from avc_mj.mj.unsteady_callback import make_callback
 from avc_mj.modal.aero import aeroelastic_state_space, trim_deflection
+from avc_mj.modal.linear_campaign import aeroelastic_root_state_space
 from avc_mj.modal.model import ModalModel
 from avc_mj.modal.sim import simulate_state_space
 from avc_mj.runs.control_setup import converged_plant, linear_eigenvalues, make_controller
@@ -458,7 +459,8 @@ def _run_modal_case(case: Case, notify: Callable[[str], None] | None) -> CaseRes
     wing = scenario.wing_for(variant)
     design = ModalModel(wing, scenario.design_bending_modes, scenario.design_torsion_modes)
     aero = wing.aero if scenario.aero else None
-    plant = aeroelastic_state_space(design, aero, scenario.spanwise) if aero else None
+    # root loads by force summation (the clamp reaction, as MuJoCo reports it)
+    plant = aeroelastic_root_state_space(design, aero, scenario.spanwise) if aero else None
     if plant is None:
         plant = design.state_space()
     controller = make_controller(
