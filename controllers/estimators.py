@@ -90,8 +90,12 @@ class KalmanEstimator:
         self.D = d_s
         qn = np.diag(w / self.period_s)
         rn = np.diag(v / self.period_s)
+        # G QN Gᵀ formed here and symmetrised: python-control's own product can come out
+        # asymmetric by round-off, which its Riccati solver then refuses
+        q_state = g_d @ qn @ g_d.T
+        q_state = 0.5 * (q_state + q_state.T)
         try:
-            l_pred, p, eigs = control.dlqe(a_d, g_d, c_s, qn, rn)
+            l_pred, p, eigs = control.dlqe(a_d, np.eye(a_d.shape[0]), c_s, q_state, rn)
         except Exception as exc:  # python-control raises several types on a failed DARE
             raise ControllerDesignError(
                 "plant", "sensor/noise model", f"a detectable pair (A, C_s): {exc}"

@@ -180,11 +180,30 @@ def design_projection(model: ModalModel, design_bending: int, design_torsion: in
 
 
 @dataclass
+class Estimator:
+    """A Kalman filter in the loop (the sampled law of :class:`avc_mj.controllers.LQR` with
+    ``estimator = "kalman"``), on the design model's states x̂ at the control period:
+    y = Cs x + Ds V⁻ (the screen plant's patch sensors, V⁻ the voltages held over the last
+    period), x̂⁻ = A x̂ + B V⁻, x̂ = x̂⁻ + L (y − C x̂⁻ − D V⁻), V = −K x̂ (+ the condition's
+    static −F x), clipped."""
+
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    D: np.ndarray
+    L: np.ndarray
+    K: np.ndarray
+    Cs: np.ndarray
+    Ds: np.ndarray
+
+
+@dataclass
 class LinearCondition:
     """One flight condition's discrete system, ready for batch stepping.
 
     x⁺ = Ad x + Bv V + Bg w_g,  y = C x + Dv V + Dg w_g (y in :data:`LINEAR_OUTPUTS` order);
-    V = clip(−F x, ±v_max) every ``control_every`` steps (F None: open loop).
+    V = clip(−F x − K x̂, ±v_max) every ``control_every`` steps (F None and no estimator:
+    open loop; x̂ from ``estimator``).
     """
 
     Ad: np.ndarray
@@ -196,6 +215,11 @@ class LinearCondition:
     F: np.ndarray | None
     v_max_v: np.ndarray
     control_every: int
+    estimator: Estimator | None = None
+
+    @property
+    def controlled(self) -> bool:
+        return self.F is not None or self.estimator is not None
 
 
 def linear_condition(
@@ -205,10 +229,12 @@ def linear_condition(
     feedback: np.ndarray | None = None,
     v_max_v: np.ndarray | None = None,
     control_period_s: float | None = None,
+    estimator: Estimator | None = None,
 ) -> LinearCondition:
     """Discretise (exact ZOH) a state space from :func:`aeroelastic_root_state_space`.
 
-    ``feedback``: (np, nx) gain F of V = −F x on this state space's states.
+    ``feedback``: (np, nx) gain F of V = −F x on this state space's states; ``estimator``:
+    a Kalman filter whose sensor rows ``Cs``, ``Ds`` are this state space's.
     """
     inputs, outputs = list(ss.input_labels), list(ss.output_labels)
     v_cols = sig.positions(inputs, sig.VOLTAGE)
@@ -221,7 +247,7 @@ def linear_condition(
     Ad, Bd = np.asarray(sysd.A), np.asarray(sysd.B)
     C, D = np.asarray(ss.C)[rows], np.asarray(ss.D)[rows]
     every = 1
-    if feedback is not None:
+    if feedback is not None or estimator is not None:
         ratio = (control_period_s or dt_s) / dt_s
         every = int(round(ratio))
         if every < 1 or abs(ratio - every) > 1e-9 * ratio:
@@ -237,7 +263,41 @@ def linear_condition(
         None if feedback is None else np.asarray(feedback, dtype=float),
         np.full(nv, np.inf) if v_max_v is None else np.asarray(v_max_v, dtype=float),
         every,
+        estimator,
     )
+
+
+def sensor_rows(ss: control.StateSpace) -> tuple[np.ndarray, np.ndarray]:
+    """(Cs, Ds on the voltages) of the patch-sensor outputs ``s[*]`` of ``ss``."""
+    outputs, inputs = list(ss.output_labels), list(ss.input_labels)
+    rows = sig.positions(outputs, sig.SENSOR)
+    v_cols = sig.positions(inputs, sig.VOLTAGE)
+    return np.asarray(ss.C)[rows], np.asarray(ss.D)[np.ix_(rows, v_cols)]
+
+
+#: Assumed modes per family of the model whose static patch-sensor compliance corrects a
+#: truncated screen model's (the collocated V → s gain converges slowly: 4 + 4 modes give
+#: 42 % of the 24 + 24-mode value on the thesis UAV wing).
+RESIDUAL_MODES = 24
+
+
+def sensor_residual(model: ModalModel) -> np.ndarray:
+    """(np, np) static residual flexibility V → s of the modes ``model`` leaves out: the
+    converged structural compliance (:data:`RESIDUAL_MODES` modes) less ``model``'s. Added
+    to the screen's sensor feedthrough (the left-out modes respond quasi-statically within
+    a control period), it gives the Kalman loop the collocated gain MuJoCo's chain has."""
+    fine = ModalModel(model.wing, RESIDUAL_MODES, RESIDUAL_MODES)
+
+    def compliance(m: ModalModel) -> np.ndarray:
+        return m.sensor_rows @ np.linalg.solve(m.K, m.Eu)
+
+    return compliance(fine) - compliance(model)
+
+
+def _pad(a: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
+    out = np.zeros(shape)
+    out[: a.shape[0], : a.shape[1]] = a
+    return out
 
 
 def batch_envelope(
@@ -273,14 +333,30 @@ def batch_envelope(
     Dv = np.stack([c.Dv for c in conditions])
     Dg = np.stack([c.Dg for c in conditions])[:, :, None]
     nx, nv, ny = A.shape[1], Bv.shape[2], C.shape[1]
-    has_fb = [c.F is not None for c in conditions]
+    has_fb = [c.controlled for c in conditions]
     F = np.stack([c.F if c.F is not None else np.zeros((nv, nx)) for c in conditions])
     vmax = np.stack([c.v_max_v for c in conditions])[:, :, None]
-    every = {c.control_every for c in conditions if c.F is not None} or {1}
+    every = {c.control_every for c in conditions if c.controlled} or {1}
     if len(every) > 1:
         raise ValueError("every controlled condition needs the same control period")
     ctrl_every = every.pop()
     any_fb = any(has_fb)
+    ests = [c.estimator for c in conditions]
+    any_est = any(e is not None for e in ests)
+    if any_est:  # Kalman filters, zero-padded to the largest design state and sensor count
+        ne = max(e.A.shape[0] for e in ests if e is not None)
+        ns = max(e.C.shape[0] for e in ests if e is not None)
+        zero = Estimator(*(np.zeros((0, 0)) for _ in range(8)))
+        es = [e if e is not None else zero for e in ests]
+        eA = np.stack([_pad(e.A, (ne, ne)) for e in es])
+        eB = np.stack([_pad(e.B, (ne, nv)) for e in es])
+        eC = np.stack([_pad(e.C, (ns, ne)) for e in es])
+        eD = np.stack([_pad(e.D, (ns, nv)) for e in es])
+        eL = np.stack([_pad(e.L, (ne, ns)) for e in es])
+        eK = np.stack([_pad(e.K, (nv, ne)) for e in es])
+        eCs = np.stack([_pad(e.Cs, (ns, nx)) for e in es])
+        eDs = np.stack([_pad(e.Ds, (ns, nv)) for e in es])
+        Xh = np.zeros((g_count, ne, width))
     X = np.zeros((g_count, nx, width))
     V = np.zeros((g_count, nv, width))
     y_max = np.full((g_count, ny, width), -np.inf)
@@ -295,7 +371,13 @@ def batch_envelope(
     for k in range(n_steps):
         g = Gs[:, k, None, :]
         if any_fb and k % ctrl_every == 0:
-            V = np.clip(-(F @ X), -vmax, vmax)
+            command = -(F @ X)
+            if any_est:  # predict with the held voltages, correct with the sensors
+                y_s = eCs @ X + eDs @ V
+                x_pred = eA @ Xh + eB @ V
+                Xh = x_pred + eL @ (y_s - eC @ x_pred - eD @ V)
+                command -= eK @ Xh
+            V = np.clip(command, -vmax, vmax)
         Y = C @ X + Dg * g
         if nv:
             Y += Dv @ V

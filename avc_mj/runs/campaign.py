@@ -439,6 +439,7 @@ def linear_screen(
         batch_envelope,
         design_projection,
         linear_condition,
+        sensor_residual,
     )
     from avc_mj.modal.model import ModalModel
     from avc_mj.runs.control_setup import make_controller
@@ -467,7 +468,7 @@ def linear_screen(
             wing = scen.wing_for(variant)
             model = ModalModel(wing, lin.bending_modes, lin.torsion_modes)
             ss = aeroelastic_root_state_space(model, wing.aero, scen.spanwise)
-            F = None
+            F, estimator = None, None
             if variant.controller.kind != "none":
                 from avc_mj.modal.aero import aeroelastic_state_space
 
@@ -481,17 +482,21 @@ def linear_screen(
                     variant.controller, design, plant, file=str(sc.source),
                     field=f"variants[{variant.name}]",
                 )  # fmt: skip
-                Fd = _state_gain(ctrl, plant.nstates)
-                if Fd is None or plant.nstates != 2 * design.n:
-                    for h, _ in items:
-                        out[h] = {"skipped": f"controller {variant.controller.kind} is dynamic"}
-                    continue
                 P = design_projection(model, design.nb, design.nt)
                 Z = np.zeros_like(P)
-                F = Fd @ np.block([[P, Z], [Z, P]])
+                to_design = np.block([[P, Z], [Z, P]])  # screen [q; q̇] -> design [q; q̇]
+                law = _screen_law(ctrl, plant, to_design, ss, sensor_residual(model))
+                if isinstance(law, str):
+                    for h, _ in items:
+                        out[h] = {"skipped": f"controller {variant.controller.kind}: {law}"}
+                    continue
+                F, estimator = law
             cond = linear_condition(
                 ss, dt, feedback=F, v_max_v=model.v_max_v,
-                control_period_s=variant.controller.period_s if F is not None else None,
+                control_period_s=(
+                    variant.controller.period_s if variant.controller.kind != "none" else None
+                ),
+                estimator=estimator,
             )  # fmt: skip
             g = np.empty((n_steps, len(items)))
             for j, (_, p) in enumerate(items):
@@ -653,6 +658,49 @@ def run_campaign(
         "engine": engine,
         "out": str(out),
     }
+
+
+def _screen_law(
+    controller: Any,
+    plant: Any,
+    to_design: np.ndarray,
+    screen: Any,
+    sensor_residual: np.ndarray | None = None,
+) -> tuple[np.ndarray | None, Any] | str:
+    """The law on the screen's state: (F, estimator) with V = −F x − K x̂, or the reason it
+    cannot be screened. Static gains act on the design coordinates projected from the
+    screen's (``to_design`` on [q; q̇]); an LQR with a Kalman filter brings its filter
+    (:class:`avc_mj.modal.linear_campaign.Estimator`) fed by the screen's patch sensors,
+    with ``sensor_residual`` (V → s) added to their feedthrough."""
+    from avc_mj.controllers.base import parse_modal_plant
+    from avc_mj.controllers.combine import Sum
+    from avc_mj.controllers.lqr import LQR
+    from avc_mj.modal.linear_campaign import Estimator, sensor_rows
+
+    parts = parse_modal_plant(plant)
+    n_design = parts.n_states
+    n_exact = to_design.shape[0]  # the design model's [q; q̇]
+    n_screen = screen.nstates
+    members = controller.members if isinstance(controller, Sum) else [controller]
+    F = np.zeros((parts.n_patches, n_screen))
+    estimator = None
+    for c in members:
+        if isinstance(c, LQR) and c.kalman is not None:
+            if estimator is not None:
+                return "two Kalman filters in one law"
+            kf = c.kalman
+            cs, ds = sensor_rows(screen)
+            if sensor_residual is not None:
+                ds = ds + sensor_residual
+            estimator = Estimator(kf.A_d, kf.B_d, kf.C, kf.D, kf.L_current, c.K, cs, ds)
+            continue
+        gain = _state_gain(c, n_design)
+        if gain is None:
+            return "a dynamic law (the screen steps static gains and Kalman filters)"
+        if np.any(gain[:, n_exact:] != 0.0):
+            return "a static gain on the design model's lag states"
+        F[:, : to_design.shape[1]] += gain[:, :n_exact] @ to_design
+    return (F if np.any(F) else None), estimator
 
 
 def _state_gain(controller: Any, n_states: int) -> Any:
