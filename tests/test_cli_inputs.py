@@ -117,3 +117,15 @@ def test_patch_count_has_a_resource_limit(tmp_path) -> None:
     with pytest.raises(ConfigError) as err:
         load_wing(UAV, overrides={"patches": {"count": MAX_PATCHES + 1, "pitch_m": 0.001}})
     assert err.value.field == "patches.count"
+
+
+def test_load_type_other_than_tip_force_is_named(tmp_path, capsys) -> None:
+    """Issue 16 item 7: `[load] type = "step"` was an AttributeError, then read as a step
+    gust; a [load] is a tip force/torque history only."""
+    p = tmp_path / "s.toml"
+    p.write_text(
+        f'name = "load"\nwing = "{BEAM}"\nduration_s = 0.01\n[load]\ntype = "step"\n'
+        'force_n = 1.0\nhold_s = 0.005\n[[variants]]\nname = "free"\n'
+    )
+    assert main(["run", str(p), "--out", str(tmp_path / "o"), "--no-rerun"]) == 2
+    assert "field 'load.type' = 'step'" in capsys.readouterr().err

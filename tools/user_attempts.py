@@ -243,7 +243,7 @@ def attempts(tmp: Path) -> list[Attempt]:
         Attempt(7, "Dryden scale_length 1e-300", ["run", tiny_scale, *W, "--overwrite"], (2,)),
         Attempt(7, "timestep 1e-9 s", ["run", tiny_dt, *W, "--overwrite"], (2,)),
         Attempt(7, "duration 1e9 s", ["run", huge_duration, *W, "--overwrite"], (2,)),
-        Attempt(7, "[load] type = 'step'", ["run", step_load, *W, "--overwrite"], (0, 2)),
+        Attempt(7, "[load] type = 'step'", ["run", step_load, *W, "--overwrite"], (2,)),
         Attempt(
             8,
             "--segments 513 (mjcf)",

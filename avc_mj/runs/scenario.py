@@ -215,6 +215,13 @@ def load_scenario(path: str | Path) -> Scenario:
     load = None
     lt = top.get_table("load")
     if lt is not None:
+        if lt.data.get("type", "tip_force") != "tip_force":
+            raise lt.error(
+                "type",
+                lt.data["type"],
+                "absent or 'tip_force' ([load] is a tip force/torque history; a gust goes in "
+                "[gust])",
+            )
         table = {"type": "tip_force", **lt.data}
         load = gust_from_dict(table, file=str(path), field="load", speed_m_s=flight_speed)
         lt._known.update(lt.data)
