@@ -208,9 +208,10 @@ def test_lag_hinges_only_with_ei_lag_and_their_frequency():
 
 def test_bad_arguments_raise_argument_error():
     wing = _uniform()
-    for bad in (1, 0, 2.5, True):
+    for bad in (0, -1, 2.5, True):
         with pytest.raises(ArgumentError, match="segments"):
             build_wing(wing, bad)
+    assert build_wing(wing, 1).segments == 1  # a typical section, from code only
     with pytest.raises(ArgumentError, match="gravity"):
         build_wing(wing, 4, gravity_m_s2=float("nan"))
     d = uniform_wing_dict()

@@ -119,11 +119,13 @@ def _analytic_a(wm, params) -> tuple[np.ndarray, np.ndarray]:
     return A, b_gust
 
 
-def test_linearised_a_with_lag_states_equals_analytic_a() -> None:
-    """Two segments (the builder's minimum; a one-segment chain has no root-load tendon)."""
+@pytest.mark.parametrize("segments", [1, 2])
+def test_linearised_a_with_lag_states_equals_analytic_a(segments) -> None:
+    """One segment (the typical section the issue names; the builder takes it from code)
+    and two (the smallest a file may ask for)."""
     wing = _goland(zeta=0.02)
     params = wing.aero
-    wm = add_lag_states(build_wing(wing, 2), params)
+    wm = add_lag_states(build_wing(wing, segments), params)
     with installed(UnsteadyAeroCallback(wm, params)):
         lin = linearize(wm)
     A_an, b_an = _analytic_a(wm, params)

@@ -125,15 +125,17 @@ def check_model_counts(
     torsion: int | None = None,
     segments: int | None = None,
     limit: int = MAX_MODES,
+    min_segments: int = 2,
 ) -> None:
     """Raise :class:`~avc_mj.core.errors.ArgumentError` for counts a file could not hold
-    (``limit`` modes per family; code building a fine reference model may pass more)."""
+    (``limit`` modes per family; code building a fine reference model may pass more; the
+    MuJoCo builder called from code accepts ``min_segments = 1``, a typical section)."""
     from avc_mj.core.errors import ArgumentError
 
     for name, value, lo, hi in (
         ("bending_modes", bending, 0, limit),
         ("torsion_modes", torsion, 0, limit),
-        ("segments", segments, 2, MAX_SEGMENTS),
+        ("segments", segments, min_segments, MAX_SEGMENTS),
     ):
         if value is None:
             continue

@@ -200,7 +200,7 @@ def _lag_cell_stiffness(wing: WingConfig, a_m: float, b_m: float) -> float:
 
 def _check_segments(wing: WingConfig, segments: int | None) -> int:
     n = wing.model.segments if segments is None else segments
-    check_model_counts(segments=n)
+    check_model_counts(segments=n, min_segments=1)  # files and flags ask for >= 2
     return int(n)
 
 
@@ -459,8 +459,12 @@ def root_stencil(hinges_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Weights of the hinge moments giving the moment at s = 0 and its slope there.
 
     The polynomial through the moments at the first ``min(ROOT_STENCIL, N)`` hinges, taken
-    at s = 0: ``M(0) = w0 · M_j`` and ``M'(0) = w1 · M_j`` (Lagrange interpolation).
+    at s = 0: ``M(0) = w0 · M_j`` and ``M'(0) = w1 · M_j`` (Lagrange interpolation). A
+    one-segment chain (a typical section, built from code) has one hinge: its root loads are
+    that hinge's moments (w0 = 1) and it has no shear (w1 = 0; runs need >= 2 segments).
     """
+    if len(hinges_m) == 1:
+        return np.ones(1), np.zeros(1)
     s = np.asarray(hinges_m[: min(ROOT_STENCIL, len(hinges_m))], dtype=float)
     inv = np.linalg.inv(np.vander(s, len(s), increasing=True))  # coefficients = inv @ M_j
     return inv[0].copy(), inv[1].copy()

@@ -187,7 +187,8 @@ def simulate(
     frame_every = max(1, int(round(options.frame_period_s / dt)))
     n_patch = len(wm.patch_actuator_ids)
     signals = record_signals(n_patch)
-    signals["root_shear_n"] = 1
+    if wm.segments >= 2:  # a one-segment section has no shear (root_stencil)
+        signals["root_shear_n"] = 1
     geometry = geometry_of(wm)
     record = Record(
         name,
@@ -230,10 +231,11 @@ def simulate(
             "tip_theta_rad": y[i_th],
             "root_bending_nm": y[i_m],
             "root_torque_nm": y[i_t],
-            "root_shear_n": wm.root_shear_n(d),
             "gust_w_m_s": g,
             "tip_force_n": d.ctrl[wm.tip_force_actuator_id],
         }
+        if "root_shear_n" in signals:
+            values["root_shear_n"] = wm.root_shear_n(d)
         if n_patch:
             values["voltage_v"] = volts.copy()
             values["sensor"] = y[s_idx]
