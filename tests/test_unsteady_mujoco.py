@@ -214,7 +214,8 @@ def test_timestep_bound_and_callback_choice() -> None:
     assert lag_timestep_limit_s(wm, wing.aero) == pytest.approx(LAG_RATE_DT * b / 120.0)
     assert wm.model.na == 0 and wu.model.na == 4 * 4  # the original is untouched
     assert isinstance(make_callback(wu, wing.aero), UnsteadyAeroCallback)
-    assert type(make_callback(wm, replace(wing.aero, theory="quasi_steady"))) is AeroCallback
+    qs = make_callback(wm, replace(wing.aero, theory="quasi_steady"))
+    assert isinstance(qs, AeroCallback) and not isinstance(qs, UnsteadyAeroCallback)
     with pytest.raises(AvcMjError):
         UnsteadyAeroCallback(wm, wing.aero)  # no lag actuator
 

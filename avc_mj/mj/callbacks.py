@@ -5,7 +5,9 @@ registers a callback object for its own model (by the model's address) in one di
 per hook, so several aeroelastic models can be stepped in one process; each callback acts
 only on its model. A callback object needs ``_address`` (its MjModel's), ``wm`` (for
 messages), ``hook`` (``"passive"``, the default, or ``"act_dyn"``) and ``apply(d)`` /
-``act_dyn(d)`` with ``lag_actuator_id``.
+``act_dyn(d)`` with ``lag_actuator_id``. A native callback (``native = True``,
+:mod:`avc_mj.mj.native_callback`) is also entered in the compiled registry, and the hook is
+the compiled function while every callback of that hook is native.
 """
 
 from __future__ import annotations
@@ -72,12 +74,30 @@ def installed(callback: Any) -> Iterator[Any]:
             "(one callback per model)"
         )
     previous = get_cb() if not registry else None
-    if not registry:
-        set_cb(dispatch)
+    native = bool(getattr(callback, "native", False))
+    if native:
+        callback.register()
     registry[key] = callback
     try:
+        _set_hook(registry, set_cb, dispatch, unsteady)
         yield callback
     finally:
         del registry[key]
-        if not registry:
+        if native:
+            callback.unregister()
+        if registry:
+            _set_hook(registry, set_cb, dispatch, unsteady)
+        else:
             set_cb(previous)
+
+
+def _set_hook(registry: dict, set_cb: Any, dispatch: Any, unsteady: bool) -> None:
+    """MuJoCo's hook for the callbacks in ``registry``: the compiled one when every one is
+    native (:mod:`avc_mj.mj.native_callback`), else the Python dispatcher (which runs a
+    native callback's kernel through its Python entry: the same numbers)."""
+    if all(getattr(cb, "native", False) for cb in registry.values()):
+        from avc_mj.mj.native_callback import hooks
+
+        set_cb(hooks()[1 if unsteady else 0])
+    else:
+        set_cb(dispatch)

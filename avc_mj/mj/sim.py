@@ -211,7 +211,10 @@ def simulate(
     s_idx = [out_idx[name] for name in sig.family(sig.SENSOR, n_patch)]
     patch_act = np.asarray(wm.patch_actuator_ids, dtype=int)
     gust_fn = None if gust is None else (lambda t: float(gust.velocity_m_s(t)))
-    cb = make_callback(wm, aero, gust=gust_fn, spanwise=spanwise) if aero is not None else None
+    cb = None
+    if aero is not None:  # the gust field itself: the native callback tabulates it at once
+        field = None if gust is None else gust.velocity_m_s
+        cb = make_callback(wm, aero, gust=field, spanwise=spanwise, horizon_s=options.duration_s)
     seg_s = wm.node_s_m / wm.span_m
     span_factor = (spanwise or SpanwiseDistribution("uniform")).factor(seg_s)
     period = getattr(controller, "period_s", None)

@@ -18,7 +18,7 @@ import mujoco
 import numpy as np
 
 from avc_mj.config.aero import AeroParams
-from avc_mj.core.errors import AvcMjError
+from avc_mj.core.errors import ArgumentError, AvcMjError
 from avc_mj.mj.aero_callback import _HAVE_NUMBA, AeroCallback, GustFunction
 from avc_mj.mj.build import WingModel
 from avc_mj.physics.gusts import SpanwiseDistribution
@@ -315,8 +315,7 @@ class UnsteadyAeroCallback(AeroCallback):
 
     def _run(self, d: mujoco.MjData, rebuild: bool) -> None:
         views = self._uviews if self._uviews_of == d._address else self._ubind(d)
-        gust = 0.0 if self.gust is None else float(self.gust(d.time))
-        self._ukernel(gust, *views, rebuild, self.state, self._sums)
+        self._ukernel(self.gust_at(d.time), *views, rebuild, self.state, self._sums)
         if self._moving_root:
             mujoco.mj_applyFT(
                 self.wm.model,
@@ -369,15 +368,54 @@ class UnsteadyAeroCallback(AeroCallback):
         d.act[self.act_adr : self.act_adr + self.act_num] = self.steady_states(d)
 
 
-#: Installed unsteady callbacks by the address of their MjModel (``mjcb_act_dyn``).
+#: The callback implementations :func:`make_callback` can build.
+BACKENDS = ("native", "numba", "python")
+
+#: Environment variable naming the default backend (a value of :data:`BACKENDS`).
+BACKEND_ENV = "AVC_MJ_AERO_CALLBACK"
+
+
+def default_backend() -> str:
+    """The backend :func:`make_callback` uses when none is named: ``$AVC_MJ_AERO_CALLBACK``
+    if set, else ``"native"`` (compiled MuJoCo hook) when numba is installed, else
+    ``"python"``."""
+    import os
+
+    value = os.environ.get(BACKEND_ENV)
+    if value is not None:
+        if value not in BACKENDS:
+            raise ArgumentError(BACKEND_ENV, value, f"one of {BACKENDS}")
+        return value
+    return "native" if _HAVE_NUMBA else "python"
+
+
 def make_callback(
     wm: WingModel,
     params: AeroParams,
     gust: GustFunction | None = None,
     spanwise: SpanwiseDistribution | None = None,
-    backend: str = "numba",
+    backend: str | None = None,
+    horizon_s: float | None = None,
 ) -> AeroCallback:
-    """The callback of ``params.theory``: :class:`AeroCallback` (quasi-steady) or
-    :class:`UnsteadyAeroCallback` (``wm`` must come from ``add_lag_states``)."""
+    """The callback of ``params.theory``: quasi-steady or unsteady (``wm`` must come from
+    ``add_lag_states``), in one of :data:`BACKENDS`.
+
+    ``"native"``: the compiled MuJoCo hook (:mod:`avc_mj.mj.native_callback`; a gust is
+    tabulated up to ``horizon_s``, the run's duration); ``"numba"``: the same compiled
+    kernel entered from Python every step; ``"python"``: the kernel interpreted (the
+    reference of the tests). ``backend=None``: :func:`default_backend`, and the
+    Python-entry kernel for a gust without a horizon (it cannot be tabulated).
+    """
+    if backend is None:
+        backend = default_backend()
+        if backend == "native" and gust is not None and horizon_s is None:
+            backend = "numba"
+    if backend not in BACKENDS:
+        raise ArgumentError("backend", backend, f"one of {BACKENDS}")
+    if backend == "native":
+        from avc_mj.mj.native_callback import NativeAeroCallback, NativeUnsteadyAeroCallback
+
+        ncls = NativeUnsteadyAeroCallback if params.unsteady else NativeAeroCallback
+        return ncls(wm, params, gust, spanwise, horizon_s=horizon_s)
     cls = UnsteadyAeroCallback if params.unsteady else AeroCallback
     return cls(wm, params, gust, spanwise, backend)

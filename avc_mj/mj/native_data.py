@@ -1,0 +1,185 @@
+"""Raw access to MuJoCo's ``mjData`` from compiled (numba) code: field offsets, pointer casts,
+and ``mj_applyFT`` of the loaded MuJoCo library.
+
+A native callback receives ``const mjModel*`` and ``mjData*`` and must find the arrays it
+reads (``xpos``, ``cvel``, ...) inside the struct. Their byte offsets are those of the
+installed MuJoCo's ``mjdata.h``; :func:`data_offsets` finds them without a C compiler: the
+bindings' description of the header (``mujoco.introspect``) gives the order of the pointer
+fields, and on probe models a scan of the struct's words finds where that run of pointers
+holds the addresses the bindings report (``d.xpos.ctypes.data``, ...) and where a
+distinctive ``time`` sits; two probe models must agree. The result is computed once per
+process (it is a property of the MuJoCo build).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import functools
+from pathlib import Path
+
+import mujoco
+import numpy as np
+from numba import types
+from numba.extending import intrinsic
+
+from avc_mj.core.errors import AvcMjError
+
+#: The ``mjData`` pointer fields a native aerodynamic callback reads or writes.
+POINTER_FIELDS = (
+    "xpos",
+    "xmat",
+    "cvel",
+    "subtree_com",
+    "xanchor",
+    "xaxis",
+    "qfrc_passive",
+    "qfrc_spring",
+    "qfrc_damper",
+    "act",
+    "act_dot",
+    "ctrl",
+)
+#: Index of each offset in the array :func:`data_offsets` returns (``time`` last).
+FIELD = {name: i for i, name in enumerate((*POINTER_FIELDS, "time"))}
+
+#: How far into ``mjData`` the scan may look (bytes): the struct's fixed part (warnings,
+#: timers, solver statistics) precedes the pointers and is about 160 kB in MuJoCo 4; the
+#: scan stops at the fields (it never reads past them).
+_SCAN_LIMIT_BYTES = 1 << 20
+
+#: Two probe models with every field above allocated (an activation, a hinge, bodies).
+_PROBES = (
+    """<mujoco><worldbody><body><joint name="j" type="hinge"/><geom size=".1"/></body>
+    </worldbody><actuator><general joint="j" dyntype="filter" dynprm="1"/></actuator></mujoco>""",
+    """<mujoco><worldbody><light/><camera/><site/><body><joint name="a" type="hinge"/>
+    <geom size=".1"/>
+    <body pos="0 0 1"><joint name="b" type="slide"/><geom size=".1"/></body></body>
+    </worldbody><actuator><general joint="a" dyntype="integrator"/><motor joint="b"/>
+    </actuator></mujoco>""",
+)
+
+#: A ``time`` value no other word of a fresh ``mjData`` holds (found by the scan).
+_PROBE_TIME = 1234567.890625
+
+
+def _pointer_slots() -> dict[str, int]:
+    """Each pointer field's index in ``mjData`` after :data:`POINTER_FIELDS`' first one, from
+    the bindings' description of ``mjdata.h`` (``mujoco.introspect``): they must be one
+    unbroken run of pointers (8 bytes each)."""
+    from mujoco.introspect import structs
+
+    fields = structs.STRUCTS["mjData"].fields
+    names = [f.name for f in fields]
+    idx = {n: names.index(n) for n in POINTER_FIELDS}
+    lo, hi = min(idx.values()), max(idx.values())
+    if any(type(f.type).__name__ != "PointerType" for f in fields[lo : hi + 1]):
+        raise AvcMjError("native callback: mjData's arrays are not one run of pointers")
+    return {n: i - lo for n, i in idx.items()}
+
+
+def _locate(d: mujoco.MjData, slots: dict[str, int]) -> dict[str, int]:
+    """Byte offsets of the fields in ``d``: the first word that holds the first field's
+    address and, ``8·slot`` bytes further, every other field's address (an empty array's
+    pointer equals the next one's, so one address alone may sit in two words); and the
+    first word holding a distinctive ``time``. Reads only words before the fields found."""
+    addr = {n: int(getattr(d, n).ctypes.data) for n in POINTER_FIELDS}
+    if len(set(addr.values())) != len(addr) or 0 in addr.values():
+        raise AvcMjError("native callback: a probe model leaves an mjData field unallocated")
+    first = min(slots, key=slots.get)
+    d.time = _PROBE_TIME
+    base = int(d._address)
+    word = ctypes.c_int64
+    out: dict[str, int] = {}
+    time_bits = int(np.float64(_PROBE_TIME).view(np.int64))
+    for off in range(0, _SCAN_LIMIT_BYTES, 8):
+        v = word.from_address(base + off).value
+        if v == time_bits and "time" not in out:
+            out["time"] = off
+        if v == addr[first] and all(
+            word.from_address(base + off + 8 * k).value == addr[n] for n, k in slots.items()
+        ):
+            out.update({n: off + 8 * k for n, k in slots.items()})
+            if "time" in out:
+                return out
+    raise AvcMjError("native callback: mjData's fields not located in this MuJoCo build")
+
+
+@functools.cache
+def data_offsets() -> np.ndarray:
+    """Byte offsets in ``mjData`` of :data:`POINTER_FIELDS` and ``time`` (order: :data:`FIELD`),
+    located on two probe models, which must agree."""
+    slots = _pointer_slots()
+    first, second = (
+        _locate(mujoco.MjData(mujoco.MjModel.from_xml_string(x)), slots) for x in _PROBES
+    )
+    if first != second:
+        raise AvcMjError("native callback: mjData field offsets differ between two models")
+    return np.array([first[name] for name in FIELD], dtype=np.int64)
+
+
+@functools.cache
+def mujoco_library() -> ctypes.CDLL:
+    """The MuJoCo shared library the Python bindings loaded (the same handle: dlopen of a
+    loaded path returns it)."""
+    folder = Path(mujoco.__file__).parent
+    libs = sorted(folder.glob("libmujoco.so*")) or sorted(folder.glob("libmujoco*.dylib"))
+    if not libs:
+        raise AvcMjError(f"native callback: no libmujoco shared library in {folder}")
+    return ctypes.CDLL(str(libs[0]))
+
+
+def apply_ft_function() -> ctypes._CFuncPtr:
+    """``mj_applyFT(m, d, force, torque, point, body, qfrc_target)`` with every pointer
+    argument as ``void*`` (numba calls ctypes functions in compiled code)."""
+    fn = mujoco_library().mj_applyFT
+    vp = ctypes.c_void_p
+    fn.argtypes = [vp, vp, vp, vp, vp, ctypes.c_int, vp]
+    fn.restype = None
+    return fn
+
+
+# -- pointer casts in compiled code ------------------------------------------------------
+
+
+@intrinsic
+def f64_ptr(typingctx, address):  # noqa: ANN001, ANN201 - numba intrinsic
+    """``(double*) address`` (address: an integer)."""
+    sig = types.CPointer(types.float64)(address)
+
+    def codegen(context, builder, signature, args):  # noqa: ANN001, ANN202
+        return builder.inttoptr(args[0], context.get_value_type(signature.return_type))
+
+    return sig, codegen
+
+
+@intrinsic
+def i64_ptr(typingctx, address):  # noqa: ANN001, ANN201 - numba intrinsic
+    """``(int64_t*) address`` (address: an integer)."""
+    sig = types.CPointer(types.int64)(address)
+
+    def codegen(context, builder, signature, args):  # noqa: ANN001, ANN202
+        return builder.inttoptr(args[0], context.get_value_type(signature.return_type))
+
+    return sig, codegen
+
+
+@intrinsic
+def void_ptr(typingctx, address):  # noqa: ANN001, ANN201 - numba intrinsic
+    """``(void*) address`` (address: an integer)."""
+    sig = types.voidptr(address)
+
+    def codegen(context, builder, signature, args):  # noqa: ANN001, ANN202
+        return builder.inttoptr(args[0], context.get_value_type(types.voidptr))
+
+    return sig, codegen
+
+
+@intrinsic
+def address_of(typingctx, pointer):  # noqa: ANN001, ANN201 - numba intrinsic
+    """The integer address of a pointer (``voidptr`` or ``CPointer``)."""
+    sig = types.int64(pointer)
+
+    def codegen(context, builder, signature, args):  # noqa: ANN001, ANN202
+        return builder.ptrtoint(args[0], context.get_value_type(types.int64))
+
+    return sig, codegen
