@@ -1,22 +1,27 @@
 """Campaign throughput: cases per second of the linear screen and of MuJoCo.
 
-    python benchmarks/campaign.py [--campaign FILE] [--mujoco-cases N] [--workers W] [--json]
+    python benchmarks/campaign.py [--campaign FILE] [--mujoco-cases N] [--workers W]
+                                  [--backend native|numba|python] [--json]
 
 The linear screen runs over every case of the campaign (default: the shipped
 ``scenarios/campaigns/uav_wing_gust_1000.toml``); MuJoCo runs its first N cases on W local
 processes into a temporary folder, and the time the whole campaign would take at that rate
-is printed (the measured rate includes the process start-up, so it is a little pessimistic
-for a short N).
+is printed (the measured rate includes the process start-up and the first case of each
+flight condition, whose set-up is then remembered by the worker, so it is pessimistic for a
+short N). ``--backend`` selects the aero callback (``$AVC_MJ_AERO_CALLBACK``, inherited by
+the workers; default: the native hook).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import tempfile
 import time
 
 from avc_mj.data import scenarios_dir
+from avc_mj.mj.unsteady_callback import BACKEND_ENV, BACKENDS, default_backend
 from avc_mj.runs.campaign import evaluate, linear_screen, load_campaign
 from avc_mj.runs.engines import default_workers, run_tasks
 
@@ -28,8 +33,11 @@ def main() -> None:
     )
     ap.add_argument("--mujoco-cases", type=int, default=8)
     ap.add_argument("--workers", type=int, default=None)
+    ap.add_argument("--backend", choices=BACKENDS, default=None)
     ap.add_argument("--json", action="store_true")
     a = ap.parse_args()
+    if a.backend is not None:
+        os.environ[BACKEND_ENV] = a.backend
     c = load_campaign(a.campaign)
     keyed = [(c.case_hash(p), p) for p in c.points()]
     _, lin = linear_screen(c, keyed)
@@ -48,6 +56,7 @@ def main() -> None:
         "linear_wall_s": lin["wall_s"],
         "mujoco_cases": len(rows),
         "mujoco_workers": workers,
+        "aero_callback": default_backend(),
         "mujoco_cases_per_s": mj_rate,
         "mujoco_case_s_mean": sum(per_case) / len(per_case),
         "mujoco_timestep_s": rows[0]["metrics"].get("timestep_s") if rows else None,
@@ -59,7 +68,8 @@ def main() -> None:
     print(f"campaign {c.name}: {len(keyed)} cases")
     print(f"  linear screen : {lin['cases_per_s']:9.1f} cases/s ({lin['wall_s']:.2f} s for all)")
     print(
-        f"  MuJoCo        : {mj_rate:9.3f} cases/s on {workers} process(es) "
+        f"  MuJoCo        : {mj_rate:9.3f} cases/s on {workers} process(es), "
+        f"{out['aero_callback']} aero callback "
         f"({out['mujoco_case_s_mean']:.2f} s per case, dt = {out['mujoco_timestep_s']})"
     )
     print(

@@ -10,7 +10,9 @@ around it, so a case gives the same numbers in any process.
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import math
+import pickle
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -370,14 +372,30 @@ def watch_limits(
 
 def _spectral_step(wm, aero, design, variant, scenario, qpos0) -> None:
     """Set the model's step by :func:`avc_mj.mj.integrator.spectral_timestep` at the run's
-    start state, with the aerodynamics at the run's speed installed."""
+    start state, with the aerodynamics at the run's speed installed.
+
+    The step is a function of the model, the flight condition, the periods and the start
+    state only: it is remembered per process (:data:`_STEP_CACHE`), so the cases of a
+    campaign that share them (same speed, density and controller period) search it once."""
     m = wm.model
-    d = mujoco.MjData(m)
-    if qpos0 is not None:
-        d.qpos[:] = qpos0
     periods = [scenario.sample_period_s or 0.0]
     if variant.controller.kind != "none":
         periods.append(variant.controller.period_s)
+    key = hashlib.sha256(
+        pickle.dumps(
+            (
+                wm.wing, aero, wm.segments, m.opt.timestep, int(m.opt.integrator), periods,
+                None if qpos0 is None else np.asarray(qpos0).tobytes(),
+                [mode.omega_rad_s for mode in design.modes],
+            )
+        )
+    ).digest()  # fmt: skip
+    if key in _STEP_CACHE:
+        m.opt.timestep = _STEP_CACHE[key]
+        return
+    d = mujoco.MjData(m)
+    if qpos0 is not None:
+        d.qpos[:] = qpos0
     cap = np.inf
     cb = None
     if aero is not None:
@@ -396,7 +414,15 @@ def _spectral_step(wm, aero, design, variant, scenario, qpos0) -> None:
             omega_retained_rad_s=max(mode.omega_rad_s for mode in design.modes),
             cap_s=cap,
         )
+    if len(_STEP_CACHE) >= _STEP_CACHE_SIZE:
+        _STEP_CACHE.pop(next(iter(_STEP_CACHE)))
+    _STEP_CACHE[key] = dt
     m.opt.timestep = dt
+
+
+#: Spectral steps found in this process, by a hash of what they depend on.
+_STEP_CACHE: dict[bytes, float] = {}
+_STEP_CACHE_SIZE = 256
 
 
 def _run_modal_case(case: Case, notify: Callable[[str], None] | None) -> CaseResult:
