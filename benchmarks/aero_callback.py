@@ -2,6 +2,7 @@
 against the bare wing, per segment count and theory, for each callback backend.
 
     python benchmarks/aero_callback.py [--seconds 1] [--repeat 3] [--segments 16 32]
+                                       [--part 1|2|both]
 
 Backends (:func:`avc_mj.mj.unsteady_callback.make_callback`): ``native`` (the kernel as a
 compiled MuJoCo hook, no Python entry per step; the default of runs), ``numba`` (the same
@@ -12,7 +13,8 @@ integrator. Every measurement starts from the same moving state (hinge angles an
 drawn once; a wing at rest steps 12-14 % cheaper, issue 14) and restarts from it every
 ``--block`` steps, so the bare and the loaded wing step the same motion. Printed: steps/s and
 aero/bare per backend (target: native <= 1.15), best of ``--repeat`` interleaved rounds (the
-machine is shared).
+machine is shared). ``--part 1``: the quasi-steady rows only, ``--part 2``: the unsteady
+ones.
 """
 
 from __future__ import annotations
@@ -34,6 +36,7 @@ from avc_mj.physics.gusts import OneMinusCosine
 
 WING = Path(__file__).resolve().parent.parent / "scenarios" / "wings" / "thesis_uav_wing.toml"
 BACKENDS = ("native", "numba")
+THEORIES = ("quasi_steady", "unsteady")
 
 
 def moving_state(m: mujoco.MjModel, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
@@ -87,13 +90,15 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--block", type=int, default=200)
     ap.add_argument("--segments", type=int, nargs="+", default=[16, 32])
+    ap.add_argument("--part", choices=("1", "2", "both"), default="both")
     a = ap.parse_args()
+    theories = {"1": ("quasi_steady",), "2": ("unsteady",)}.get(a.part, THEORIES)
     print(
         f"{'segments':>8} {'theory':>13} {'integrator':>12} {'dt s':>9} {'bare/s':>9} "
         + " ".join(f"{b + '/s':>9} {b + '/bare':>12}" for b in BACKENDS)
     )
     for segments in a.segments:
-        for theory in ("quasi_steady", "unsteady"):
+        for theory in theories:
             r = measure(segments, theory, a.seconds, a.repeat, a.block)
             cols = " ".join(f"{r[b]:>9.0f} {r['bare'] / r[b]:>12.3f}" for b in BACKENDS)
             print(

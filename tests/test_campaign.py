@@ -195,3 +195,31 @@ def test_mujoco_loop_runs_on_one_blas_thread(monkeypatch):
     with pytest.raises(ConfigError):
         with blas_threads():
             pass
+
+
+def test_native_callback_campaign_equals_the_python_callback(
+    local_run, tmp_path, monkeypatch
+) -> None:
+    """The campaign flown with the Python callback ($AVC_MJ_AERO_CALLBACK=python, the
+    interpreted kernel) gives the native default's envelope: every peak equal to 1e-12 of
+    the signal's largest magnitude over the cases (the records agree to that:
+    tests/test_native_callback.py)."""
+    c, tmp, _ = local_run
+    monkeypatch.setenv("AVC_MJ_AERO_CALLBACK", "python")
+    summary = run_campaign(c, tmp_path / "py", workers=1, plots=False)
+    assert summary["done"] == 6
+    with (
+        CampaignDB(tmp / "out" / "campaign.sqlite") as a,
+        CampaignDB(tmp_path / "py" / "campaign.sqlite") as b,
+    ):
+        native = {r["hash"]: r["metrics"] for r in a.rows()}
+        python = {r["hash"]: r["metrics"] for r in b.rows()}
+    assert native.keys() == python.keys()
+    peaks = [k for k in next(iter(native.values())) if k.endswith(("_max", "_min"))]
+    assert "root_bending_nm_max" in peaks
+    for k in peaks:
+        stem = k.rsplit("_", 1)[0]
+        scale = max(max(abs(m[stem + "_max"]), abs(m[stem + "_min"])) for m in python.values())
+        assert scale > 0.0, k
+        for h in native:
+            assert abs(native[h][k] - python[h][k]) <= 1e-12 * scale, (k, h)
