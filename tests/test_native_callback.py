@@ -24,16 +24,11 @@ from test_composition import _on_a_heaving_body
 from avc_mj.config.wing import load_wing
 from avc_mj.mj.build import build_wing
 from avc_mj.mj.callbacks import installed
-from avc_mj.mj.native_callback import (
-    REGISTRY,
-    NativeAeroCallback,
-    NativeUnsteadyAeroCallback,
-    gust_lookup,
-)
+from avc_mj.mj.native_callback import REGISTRY, NativeAeroCallback, gust_lookup
 from avc_mj.mj.native_data import FIELD, POINTER_FIELDS, data_offsets
 from avc_mj.mj.sim import SimOptions, simulate
 from avc_mj.mj.unsteady import add_lag_states
-from avc_mj.mj.unsteady_callback import BACKEND_ENV, make_callback
+from avc_mj.mj.unsteady_callback import BACKEND_ENV, NativeUnsteadyAeroCallback, make_callback
 from avc_mj.physics.gusts import OneMinusCosine
 
 THEORIES = ("quasi_steady", "unsteady")

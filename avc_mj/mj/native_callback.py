@@ -1,7 +1,8 @@
 """The strip kernels as C-level MuJoCo callbacks (numba ``cfunc``): no Python entry per step.
 
 :class:`NativeAeroCallback` (quasi-steady, ``mjcb_passive``) and
-:class:`NativeUnsteadyAeroCallback` (lag states, ``mjcb_act_dyn``) are the Python callbacks
+:class:`~avc_mj.mj.unsteady_callback.NativeUnsteadyAeroCallback` (lag states,
+``mjcb_act_dyn``; defined there, on this module's mixin) are the Python callbacks
 of :mod:`avc_mj.mj.aero_callback` and :mod:`avc_mj.mj.unsteady_callback` with the same
 coefficients and the same compiled kernels; :func:`avc_mj.mj.callbacks.installed` registers
 them in a native registry and sets MuJoCo's hook to a compiled function, so a step never
@@ -48,7 +49,7 @@ from avc_mj.mj.native_data import (
     i64_ptr,
     void_ptr,
 )
-from avc_mj.mj.unsteady_callback import UnsteadyAeroCallback, _unsteady_kernel_numba
+from avc_mj.mj.native_kernels import _unsteady_kernel_numba
 from avc_mj.physics.gusts import SpanwiseDistribution
 
 #: Models with a native callback installed at once (rows of the registry).
@@ -379,28 +380,15 @@ class NativeAeroCallback(_Native, AeroCallback):
         }
 
 
-class NativeUnsteadyAeroCallback(_Native, UnsteadyAeroCallback):
-    """:class:`~avc_mj.mj.unsteady_callback.UnsteadyAeroCallback` as a compiled
-    ``mjcb_act_dyn``. Parameters as :class:`NativeAeroCallback`."""
-
-    def __init__(
-        self,
-        wm: WingModel,
-        params: AeroParams,
-        gust: GustFunction | None = None,
-        spanwise: SpanwiseDistribution | None = None,
-        horizon_s: float | None = None,
-    ) -> None:
-        UnsteadyAeroCallback.__init__(self, wm, params, gust, spanwise, backend="numba")
-        self._native_init(horizon_s)
-
-    def _row_values(self) -> dict[int, int]:
-        return {
-            _KIND: _UNSTEADY,
-            _NJ: self.joints.shape[1],
-            _P1: self._pointer(self.ints),
-            _P2: self._pointer(self.joints),
-            _P3: self._pointer(self.table),
-            _P4: self.table.shape[0],
-            _LAG_ID: self.lag_actuator_id,
-        }
+def unsteady_row_values(cb: _Native) -> dict[int, int]:
+    """The registry entries of an unsteady callback (its ``ints``, ``joints`` and ``table``,
+    see :mod:`avc_mj.mj.native_kernels`)."""
+    return {
+        _KIND: _UNSTEADY,
+        _NJ: cb.joints.shape[1],  # type: ignore[attr-defined]
+        _P1: cb._pointer(cb.ints),  # type: ignore[attr-defined]
+        _P2: cb._pointer(cb.joints),  # type: ignore[attr-defined]
+        _P3: cb._pointer(cb.table),  # type: ignore[attr-defined]
+        _P4: cb.table.shape[0],  # type: ignore[attr-defined]
+        _LAG_ID: cb.lag_actuator_id,  # type: ignore[attr-defined]
+    }
