@@ -98,6 +98,9 @@ def test_native_forces_equal_the_python_callback(theory: str, carrier: bool) -> 
         assert np.abs(ap).max() > 0.0
         assert np.abs(an - ap).max() <= TOL * np.abs(ap).max()
     assert not REGISTRY.any()  # the row is freed on leaving
+    # the per-strip state on demand: θ, θ̇, ẇ, w_g, lift, moment as the Python callback logs
+    state = native.strip_state(_moving(m, t))
+    assert np.abs(state - python.state).max() <= TOL * np.abs(python.state).max()
 
 
 @pytest.mark.parametrize("theory", THEORIES)
