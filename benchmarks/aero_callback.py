@@ -2,7 +2,7 @@
 against the bare wing, per segment count and theory, for each callback backend.
 
     python benchmarks/aero_callback.py [--seconds 1] [--repeat 3] [--segments 16 32]
-                                       [--part 1|2|both]
+                                       [--part 1|2|both] [--rollout]
 
 Backends (:func:`avc_mj.mj.unsteady_callback.make_callback`): ``native`` (the kernel as a
 compiled MuJoCo hook, no Python entry per step; the default of runs), ``numba`` (the same
@@ -14,7 +14,9 @@ drawn once; a wing at rest steps 12-14 % cheaper, issue 14) and restarts from it
 ``--block`` steps, so the bare and the loaded wing step the same motion. Printed: steps/s and
 aero/bare per backend (target: native <= 1.15), best of ``--repeat`` interleaved rounds (the
 machine is shared). ``--part 1``: the quasi-steady rows only, ``--part 2``: the unsteady
-ones.
+ones. ``--rollout``: also ``mujoco.rollout`` of 4 rollouts on 1 and on 2 threads with each
+backend (steps/s of all rollouts together; the native hook takes no GIL, so 2 threads can
+run side by side, the Python-entry one serialises them).
 """
 
 from __future__ import annotations
@@ -84,6 +86,41 @@ def measure(segments: int, theory: str, seconds: float, repeat: int, block: int)
     return {"dt": m.opt.timestep, "integrator": integ, **best}
 
 
+def rollout_rates(segments: int, theory: str, nstep: int, repeat: int) -> dict:
+    """Steps/s of 4 rollouts of ``nstep`` steps on 1 and 2 threads, per backend."""
+    from mujoco import rollout
+
+    wing = load_wing(WING)
+    params = replace(wing.aero, theory=theory)
+    wm = build_wing(wing, segments)
+    if params.unsteady:
+        wm = add_lag_states(wm, params)
+    m = wm.model
+    gust = OneMinusCosine(2.0, 1.0, speed_m_s=params.speed_m_s).velocity_m_s
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    starts = []
+    for seed in range(4):
+        d = mujoco.MjData(m)
+        d.qpos[:], d.qvel[:] = moving_state(m, seed)
+        s = np.empty(mujoco.mj_stateSize(m, spec))
+        mujoco.mj_getState(m, d, s, spec)
+        starts.append(s)
+    starts = np.array(starts)
+    out = {}
+    for b in BACKENDS:
+        cb = make_callback(wm, params, gust=gust, backend=b, horizon_s=2.0 * nstep * m.opt.timestep)
+        with installed(cb):
+            for threads in (1, 2):
+                datas = [mujoco.MjData(m) for _ in range(threads)]
+                best = 0.0
+                for _ in range(repeat):
+                    t0 = time.perf_counter()
+                    rollout.rollout(m, datas if threads > 1 else datas[0], starts, nstep=nstep)
+                    best = max(best, 4 * nstep / (time.perf_counter() - t0))
+                out[(b, threads)] = best
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=1.0)
@@ -91,6 +128,7 @@ def main() -> None:
     ap.add_argument("--block", type=int, default=200)
     ap.add_argument("--segments", type=int, nargs="+", default=[16, 32])
     ap.add_argument("--part", choices=("1", "2", "both"), default="both")
+    ap.add_argument("--rollout", action="store_true")
     a = ap.parse_args()
     theories = {"1": ("quasi_steady",), "2": ("unsteady",)}.get(a.part, THEORIES)
     print(
@@ -105,6 +143,16 @@ def main() -> None:
                 f"{segments:>8} {theory:>13} {r['integrator']:>12} {r['dt']:>9.2e} "
                 f"{r['bare']:>9.0f} {cols}"
             )
+
+    if a.rollout:
+        print(f"\n{'segments':>8} {'theory':>13} " + " ".join(
+            f"{b + ' 1 thr/s':>14} {b + ' 2 thr/s':>14}" for b in BACKENDS
+        ))  # fmt: skip
+        for segments in a.segments:
+            for theory in theories:
+                r = rollout_rates(segments, theory, 2000, a.repeat)
+                cols = " ".join(f"{r[(b, 1)]:>14.0f} {r[(b, 2)]:>14.0f}" for b in BACKENDS)
+                print(f"{segments:>8} {theory:>13} {cols}")
 
 
 if __name__ == "__main__":
