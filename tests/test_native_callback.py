@@ -148,6 +148,12 @@ def test_gust_table_reproduces_the_gust() -> None:
     assert err.max() > 0.0  # interpolated, not evaluated
     last = cb._gust_table[-1]
     assert gust_lookup(cb._gust_table, 10.0 * horizon) == last
+    # under RK4 the stages sit at half steps: those are nodes too
+    wm.model.opt.integrator = mujoco.mjtIntegrator.mjINT_RK4
+    cb.bind_gust()
+    half = times[:-1] + 0.5 * dt
+    err = np.abs(np.array([cb.gust_at(x) for x in half]) - gust.velocity_m_s(half))
+    assert err.max() <= 1e-15 * u * 10
 
 
 def test_native_and_python_callbacks_on_two_models_at_once() -> None:
