@@ -111,8 +111,7 @@ def run_case(
         return _run_modal_case(case, notify)
     gust = build_gust(scenario, case.seed)
     wing = scenario.wing_for(variant)
-    wm = build_wing(wing)
-    design = ModalModel(wing, scenario.design_bending_modes, scenario.design_torsion_modes)
+    wm, design = _built(wing, scenario.design_bending_modes, scenario.design_torsion_modes)
     aero = wing.aero if scenario.aero else None
     if aero is not None and aero.unsteady:
         wm = add_lag_states(wm, aero)  # lag/gust states in act; the step honours their rates
@@ -381,15 +380,11 @@ def _spectral_step(wm, aero, design, variant, scenario, qpos0) -> None:
     periods = [scenario.sample_period_s or 0.0]
     if variant.controller.kind != "none":
         periods.append(variant.controller.period_s)
-    key = hashlib.sha256(
-        pickle.dumps(
-            (
-                wm.wing, aero, wm.segments, m.opt.timestep, int(m.opt.integrator), periods,
-                None if qpos0 is None else np.asarray(qpos0).tobytes(),
-                [mode.omega_rad_s for mode in design.modes],
-            )
-        )
-    ).digest()  # fmt: skip
+    key = _key(
+        wm.wing, aero, wm.segments, m.opt.timestep, int(m.opt.integrator), periods,
+        None if qpos0 is None else np.asarray(qpos0).tobytes(),
+        [mode.omega_rad_s for mode in design.modes],
+    )  # fmt: skip
     if key in _STEP_CACHE:
         m.opt.timestep = _STEP_CACHE[key]
         return
@@ -423,6 +418,36 @@ def _spectral_step(wm, aero, design, variant, scenario, qpos0) -> None:
 #: Spectral steps found in this process, by a hash of what they depend on.
 _STEP_CACHE: dict[bytes, float] = {}
 _STEP_CACHE_SIZE = 256
+
+#: Wings built in this process (MuJoCo chain, design model), by a hash of the wing and the
+#: design's mode counts, with the chain's built step and integrator.
+_BUILT: dict[bytes, tuple[Any, ModalModel, float, int]] = {}
+
+
+def _key(*parts: Any) -> bytes:
+    """A hash of the parts' pickles, each pickled alone (one tuple's pickle would depend on
+    which parts are the same object, not only on their values)."""
+    h = hashlib.sha256()
+    for part in parts:
+        h.update(pickle.dumps(part))
+    return h.digest()
+
+
+def _built(wing: Any, bending: int, torsion: int) -> tuple[Any, ModalModel]:
+    """The MuJoCo chain and the design model of ``wing``, built once per process: cases of a
+    campaign with the same wing and flight condition share them (a run reads them and sets
+    only the chain's step, which is restored to the built one here)."""
+    key = _key(wing, bending, torsion)
+    if key not in _BUILT:
+        if len(_BUILT) >= _STEP_CACHE_SIZE:
+            _BUILT.pop(next(iter(_BUILT)))
+        wm = build_wing(wing)
+        opt = wm.model.opt
+        _BUILT[key] = (wm, ModalModel(wing, bending, torsion), opt.timestep, int(opt.integrator))
+    wm, design, dt, integrator = _BUILT[key]
+    wm.model.opt.timestep = dt
+    wm.model.opt.integrator = integrator
+    return wm, design
 
 
 def _run_modal_case(case: Case, notify: Callable[[str], None] | None) -> CaseResult:
