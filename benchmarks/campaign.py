@@ -1,7 +1,7 @@
 """Campaign throughput: cases per second of the linear screen and of MuJoCo.
 
     python benchmarks/campaign.py [--campaign FILE] [--mujoco-cases N] [--workers W]
-                                  [--backend native|numba|python] [--json]
+                                  [--backend native|numba|python] [--skip-linear] [--json]
 
 The linear screen runs over every case of the campaign (default: the shipped
 ``scenarios/campaigns/uav_wing_gust_1000.toml``); MuJoCo runs its first N cases on W local
@@ -34,13 +34,16 @@ def main() -> None:
     ap.add_argument("--mujoco-cases", type=int, default=8)
     ap.add_argument("--workers", type=int, default=None)
     ap.add_argument("--backend", choices=BACKENDS, default=None)
+    ap.add_argument("--skip-linear", action="store_true", help="MuJoCo only")
     ap.add_argument("--json", action="store_true")
     a = ap.parse_args()
     if a.backend is not None:
         os.environ[BACKEND_ENV] = a.backend
     c = load_campaign(a.campaign)
     keyed = [(c.case_hash(p), p) for p in c.points()]
-    _, lin = linear_screen(c, keyed)
+    lin = {"cases_per_s": float("nan"), "wall_s": float("nan")}
+    if not a.skip_linear:
+        _, lin = linear_screen(c, keyed)
     workers = a.workers or default_workers()
     tasks = [(h, c.case_for(p)) for h, p in keyed[: a.mujoco_cases]]
     with tempfile.TemporaryDirectory():
