@@ -356,6 +356,156 @@ def beam_angles() -> str:
     return "\n".join(lines)
 
 
+# ---------------------------------------------------------------- the free aircraft
+AIRCRAFT_GUST = SCEN / "uav_aircraft_gust.toml"
+#: |λ| below which a root of the aircraft is printed as neutral (its value is round-off of
+#: the finite-difference linearisation: position along track, altitude, heading)
+NEUTRAL_RAD_S = 1e-4
+
+
+def _aircraft_scenario(path: Path, **edits: str):
+    """An aircraft scenario, ``key = value`` lines replaced (as tests/test_aircraft_study.py)."""
+    from avc_mj.runs.aircraft_scenario import load_aircraft_scenario
+
+    text = path.read_text(encoding="utf-8").replace(
+        'aircraft = "aircraft/', f'aircraft = "{SCEN.as_posix()}/aircraft/'
+    )
+    for key, value in edits.items():
+        text, n = re.subn(rf"(?m)^{key} = .*$", f"{key} = {value}", text)
+        if n != 1:
+            raise LookupError(f"{path.name} has no single {key} line")
+    with tempfile.TemporaryDirectory() as tmp:
+        f = Path(tmp) / path.name
+        f.write_text(text, encoding="utf-8")
+        return load_aircraft_scenario(f)
+
+
+def _eig_cell(x: float) -> str:
+    return f"{x:.4g}"
+
+
+def aircraft_eigs() -> str:
+    """Table 4.3 for the aircraft: the design of ``uav_aircraft_gust.toml`` (the run's
+    ``eigenvalues.md``, roots with |λ| < :data:`NEUTRAL_RAD_S` printed as neutral), then
+    every loop's largest Re λ and the sampled loop's spectral radius."""
+    from avc_mj.runs import aircraft_run
+
+    sc = _aircraft_scenario(AIRCRAFT_GUST)
+    des = aircraft_run.design(sc)
+    lines = []
+    for loop, modes in des.eigen.items():
+        shown = [e for e in modes if e["omega_rad_s"] <= aircraft_run.TABLE_MAX_OMEGA_RAD_S]
+        lag = [e for e in shown if e["group"] == "aero lag"]
+        note = ""
+        if lag:
+            worst_lag = max(e["real"] for e in lag)
+            note = f"; {len(lag)} aero-lag modes not listed, largest Re {worst_lag:.4g} 1/s"
+        lines += [
+            f"**{loop}** (modes with ω ≤ {aircraft_run.TABLE_MAX_OMEGA_RAD_S:g} rad/s{note})",
+            "",
+            "| mode | Re λ (1/s) | Im λ (rad/s) | ω (rad/s) | ζ |",
+            "|---|---|---|---|---|",
+        ]
+        neutral = [
+            e for e in shown if e["group"] != "aero lag" and e["omega_rad_s"] < NEUTRAL_RAD_S
+        ]
+        if neutral:
+            lines.append(f"| neutral ×{len(neutral)} | 0 (ω < {NEUTRAL_RAD_S:.0e} rad/s) | | | |")
+        for e in shown:
+            if e["group"] == "aero lag" or e["omega_rad_s"] < NEUTRAL_RAD_S:
+                continue
+            lines.append(
+                f"| {e['label']} | {_eig_cell(e['real'])} | {_eig_cell(e['imag'])} | "
+                f"{_eig_cell(e['omega_rad_s'])} | {e['damping_ratio']:.4f} |"
+            )
+        lines.append("")
+    dt = float(des.ac.model.opt.timestep)
+    period_ms = sc.control_period_s * 1e3
+    lines += [
+        f"Every loop (time step {dt * 1e3:g} ms, control period {period_ms:g} ms):",
+        "",
+        "| loop | largest Re λ (1/s) | largest Re λ, neutral roots left out | "
+        "sampled spectral radius |",
+        "|---|---|---|---|",
+    ]
+    for loop, modes in des.eigen.items():
+        worst = des.closed_loop_max_real[loop]
+        moving = max(e["real"] for e in modes if e["omega_rad_s"] >= NEUTRAL_RAD_S)
+        radius = des.sampled_radius.get(loop)
+        if loop == "open_loop" or radius is None or radius != radius:  # nan: refused as ≥ 1
+            cell = "1 (neutral roots)"
+        else:
+            cell = f"{radius:.6f}"
+        first = f"{worst:.4f}" if abs(worst) >= 1e-6 else "0 (< 1e-6)"
+        lines.append(f"| {loop} | {first} | {moving:.4f} | {cell} |")
+    return "\n".join(lines)
+
+
+def aircraft_linear_vs_mujoco() -> str:
+    """NRMSE of the same law on the linear first-order model and in MuJoCo: the gust
+    scenario with a 0.05 m/s gust for 2.5 s (the fixture of tests/test_aircraft_study.py)."""
+    from avc_mj.analysis.aircraft_loads import nrmse
+    from avc_mj.runs import aircraft_run
+
+    sc = _aircraft_scenario(AIRCRAFT_GUST, design_velocity_m_s="0.05", duration_s="2.5")
+    des = aircraft_run.design(sc)
+    keys = ("R_z_m", "pitch_rad", "tip_w_right_m", "tip_w_left_m")
+    names = {"open_loop": "open loop", "piezo_damping": "piezo damping", "lqr": "LQR",
+             "lqr_piezo": "LQR + piezo"}  # fmt: skip
+    lines = ["| law | R_z | pitch | tip w right | tip w left |", "|---|---|---|---|---|"]
+    for var in sc.variants:
+        mj = aircraft_run.fly_variant(sc, des, var)
+        lin = aircraft_run.fly_variant_linear(sc, des, var)
+        cells = [f"{100 * nrmse(lin.signals[k], mj.signals[k]):.2f} %" for k in keys]
+        lines.append(f"| {names[var]} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+#: angles below this (rad) are round-off for a symmetric gust and print as 0
+ROUND_OFF_RAD = 1e-9
+
+
+def _pr(stat: dict, key: str, floor: float = 0.0) -> str:
+    def g(x: float) -> str:
+        return "0" if abs(x) < floor else f"{x:.3g}"
+
+    return f"{g(stat[key]['peak'])} / {g(stat[key]['rms'])}"
+
+
+def aircraft_responses(name: str) -> str:
+    """Peak / RMS of one shipped aircraft scenario flown as `avc-mj fly` flies it."""
+    from avc_mj.analysis import aircraft_loads
+    from avc_mj.runs import aircraft_run
+
+    sc = _aircraft_scenario(SCEN / name)
+    des = aircraft_run.design(sc)
+    n_ctrl = int(round(sc.duration_s / sc.control_period_s))
+    lines = [
+        "| variant | status | tip w R (m) | tip w L (m) | tip θ R (rad) | R_z (m) | pitch (rad) | "
+        "roll (rad) | yaw (rad) | root M R (N·m) | M host / patch at hinge (N·m) | "
+        "max \\|V\\| (V) | "
+        f"clipped (of {n_ctrl}) | max \\|δe\\| / \\|δa\\| (rad) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for var in sc.variants:
+        rec = aircraft_run.fly_variant(sc, des, var)
+        st = aircraft_loads.response_stats(rec.signals)
+        lim = aircraft_loads.limit_use(rec.signals, sc.limits)
+        host = st["root_M_host_right_nm"]["peak"]
+        patch = st["root_M_patch_right_nm"]["peak"]
+        da = lim["aileron_rad_max_abs"]
+        lines.append(
+            f"| {var} | {rec.status} ({rec.signals['t_s'][-1]:.2f} s) | "
+            f"{_pr(st, 'tip_w_right_m')} | {_pr(st, 'tip_w_left_m')} | "
+            f"{_pr(st, 'tip_theta_right_rad')} | {_pr(st, 'R_z_m')} | {_pr(st, 'pitch_rad')} | "
+            f"{_pr(st, 'roll_rad', ROUND_OFF_RAD)} | {_pr(st, 'yaw_rad', ROUND_OFF_RAD)} | "
+            f"{_pr(st, 'root_M_right_nm')} | {host:.3g} / {patch:.3g} | "
+            f"{lim.get('patch_V_max', 0.0):.0f} | {rec.clipped_samples} | "
+            f"{lim['elevator_rad_max_abs']:.3g} / {'0' if da < ROUND_OFF_RAD else f'{da:.3g}'} |"
+        )
+    return "\n".join(lines)
+
+
 BLOCKS = (
     Block("readme-scenarios", "README.md", readme_scenarios, cheap=True),
     Block("stability-uav-modal", "docs/stability.md", stability_modal, cheap=True),
@@ -365,6 +515,17 @@ BLOCKS = (
     Block("uav-runs", "docs/control.md", uav_runs, cheap=False),
     Block("beam-tip-impact", "docs/control.md", beam_tip_impact, cheap=True),
     Block("beam-angles", "docs/control.md", beam_angles, cheap=False),
+    Block("aircraft-eigs", "docs/aircraft_study.md", aircraft_eigs, cheap=True),
+    Block("aircraft-linear", "docs/aircraft_study.md", aircraft_linear_vs_mujoco, cheap=False),
+    *(
+        Block(
+            f"aircraft-{k}",
+            "docs/aircraft_study.md",
+            (lambda f=f"uav_aircraft_{k}.toml": aircraft_responses(f)),
+            cheap=False,
+        )
+        for k in ("gust", "antisymmetric", "dryden")
+    ),  # fmt: skip
 )
 
 
