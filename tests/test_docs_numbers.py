@@ -93,3 +93,20 @@ def test_a_changed_number_fails_the_check(tmp_path, monkeypatch) -> None:
     assert changed != text
     (tmp_path / "README.md").write_text(changed, encoding="utf-8")
     assert numbers.main(["--check", "--only", "readme-scenarios"]) == 1
+
+
+def test_aircraft_docs_quote_the_lag_step() -> None:
+    """docs/aircraft.md quotes the lag states' bound and the step it gives the shipped
+    aircraft scenarios (16 segments, unsteady air); the aircraft-eigs block prints the step
+    of its design run."""
+    from avc_mj.config.aircraft import load_aircraft
+    from avc_mj.mj.aircraft import build_aircraft
+    from avc_mj.mj.unsteady import LAG_RATE_DT
+
+    cfg = load_aircraft(REPO / "scenarios" / "aircraft" / "thesis_uav.toml")
+    dt = build_aircraft(cfg.with_model(segments=16), unsteady=True).model.opt.timestep
+    text = " ".join((REPO / "docs" / "aircraft.md").read_text(encoding="utf-8").split())
+    assert f"× dt ≤ {LAG_RATE_DT:g} (`LAG_RATE_DT`" in text
+    assert f"dt = {dt:.0e} s".replace("e-0", "e-") in text
+    eigs = next(b for b in numbers.BLOCKS if b.name == "aircraft-eigs")
+    assert f"time step {dt * 1e3:g} ms" in numbers.quoted(eigs)
