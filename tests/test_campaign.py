@@ -223,3 +223,28 @@ def test_native_callback_campaign_equals_the_python_callback(
         assert scale > 0.0, k
         for h in native:
             assert abs(native[h][k] - python[h][k]) <= 1e-12 * scale, (k, h)
+
+
+def test_progress_redraws_only_on_a_terminal():
+    """Issue 16 item 16 for campaigns: a log file gets one line per tenth, no carriage
+    returns; a terminal gets the redrawn bar."""
+    import io
+
+    from avc_mj.runs.campaign import Progress
+
+    log = io.StringIO()
+    p = Progress(total=40, stream=log)
+    for _ in range(40):
+        p.tick()
+    text = log.getvalue()
+    assert "\r" not in text and text.count("\n") == 10 and "40/40 cases" in text
+
+    class Tty(io.StringIO):
+        def isatty(self) -> bool:
+            return True
+
+    tty = Tty()
+    p = Progress(total=3, stream=tty)
+    for _ in range(3):
+        p.tick()
+    assert tty.getvalue().count("\r") == 3 and tty.getvalue().endswith("\n")

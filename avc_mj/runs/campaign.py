@@ -400,7 +400,7 @@ def evaluate(task: tuple[str, Case]) -> dict[str, Any]:
     start = time.perf_counter()
     with blas_threads():
         try:
-            result = run_case(case)
+            result = run_case(case, metrics=False)  # the envelope reads the record only
         except Exception as exc:  # a case's error is a result of the campaign
             return {
                 "hash": key,
@@ -457,6 +457,7 @@ def linear_screen(
     n_steps = int(math.floor(sc.duration_s / dt + 1e-9)) + 1
     t = np.arange(n_steps) * dt
     conds, gusts, members = [], [], []
+    residuals: dict[Any, np.ndarray] = {}
     with blas_threads():
         for items in groups.values():
             case0 = campaign.case_for(items[0][1])
@@ -485,7 +486,10 @@ def linear_screen(
                 P = design_projection(model, design.nb, design.nt)
                 Z = np.zeros_like(P)
                 to_design = np.block([[P, Z], [Z, P]])  # screen [q; q̇] -> design [q; q̇]
-                law = _screen_law(ctrl, plant, to_design, ss, sensor_residual(model))
+                key = (wing.structure, wing.patches, lin.bending_modes, lin.torsion_modes)
+                if key not in residuals:  # structural: the same at every flight condition
+                    residuals[key] = sensor_residual(model)
+                law = _screen_law(ctrl, plant, to_design, ss, residuals[key])
                 if isinstance(law, str):
                     for h, _ in items:
                         out[h] = {"skipped": f"controller {variant.controller.kind}: {law}"}
@@ -527,7 +531,8 @@ def linear_screen(
 
 @dataclass
 class Progress:
-    """Cases done, rate and time left, drawn on one line of ``stream``."""
+    """Cases done, rate and time left: redrawn on one line of a terminal, or one line per
+    tenth of the campaign on anything else (a log file gets no carriage returns)."""
 
     total: int
     stream: Any = None
@@ -541,15 +546,20 @@ class Progress:
         el = time.perf_counter() - self.start
         rate = self.done / el if el > 0 else 0.0
         left = (self.total - self.done) / rate if rate > 0 else float("nan")
-        width = 30
-        fill = int(width * self.done / max(self.total, 1))
-        self.stream.write(
-            f"\r[{'#' * fill}{'.' * (width - fill)}] {self.done}/{self.total} cases  "
-            f"{rate:.3g} cases/s  left {_hms(left)}   "
-        )
+        text = f"{self.done}/{self.total} cases  {rate:.3g} cases/s  left {_hms(left)}"
+        isatty = getattr(self.stream, "isatty", None)
+        if isatty is not None and isatty():
+            width = 30
+            fill = int(width * self.done / max(self.total, 1))
+            self.stream.write(f"\r[{'#' * fill}{'.' * (width - fill)}] {text}   ")
+            if self.done == self.total:
+                self.stream.write("\n")
+        else:
+            tenth = max(self.total // 10, 1)
+            if self.done % tenth and self.done != self.total:
+                return
+            self.stream.write(text + "\n")
         self.stream.flush()
-        if self.done == self.total:
-            self.stream.write("\n")
 
 
 def _hms(s: float) -> str:

@@ -94,8 +94,12 @@ def run_case(
     *,
     progress: Callable[[float], None] | None = None,
     notify: Callable[[str], None] | None = None,
+    metrics: bool = True,
 ) -> CaseResult:
     """Simulate one case in MuJoCo and compute its metrics (no printing, no files).
+
+    ``metrics=False`` skips the summary metrics (identified damping, linear eigenvalues:
+    about 0.2 s a case) for callers that read the record only, such as a campaign.
 
     Parameters
     ----------
@@ -171,15 +175,17 @@ def run_case(
         clipped_calls=getattr(getattr(controller, "last_clip", None), "clipped_calls", 0),
         v_max_v=float(np.max(design.v_max_v)) if design.n_patches else 0.0,
     )
-    metrics = variant_metrics(rec, design, scenario, t_free)
-    metrics["warnings"] = warnings
-    metrics["linear_eigenvalues"] = {
+    if not metrics:
+        return CaseResult(case, rec, {"status": rec.status, "warnings": warnings})
+    out = variant_metrics(rec, design, scenario, t_free)
+    out["warnings"] = warnings
+    out["linear_eigenvalues"] = {
         k: [eigenvalue_entry(z) for z in v]
         for k, v in linear_eigenvalues(
             controller, plant, converged_plant(controller, wing, aero, scenario.spanwise)
         ).items()
     }
-    return CaseResult(case, rec, metrics)
+    return CaseResult(case, rec, out)
 
 
 def _free_decay_start(scenario: Scenario, gust: object | None) -> float:
