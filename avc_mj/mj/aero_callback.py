@@ -51,6 +51,45 @@ except ImportError:  # pragma: no cover - numba is a declared dependency
 GustFunction = Callable[[float], float]
 
 
+def _hinge_forces(
+    xaxis: np.ndarray,
+    xanchor: np.ndarray,
+    sum_f: np.ndarray,
+    sum_t: np.ndarray,
+    jnt_ids: np.ndarray,
+    jnt_slot: np.ndarray,
+    jnt_dof: np.ndarray,
+    qfrc: np.ndarray,
+) -> None:
+    """Add a · (S_T − x × S_F) to each hinge's ``qfrc``: the Jacobian transpose of the
+    strip loads, from the reverse cumulative force ``sum_f`` and moment about the world
+    origin ``sum_t`` of the strips outboard of (and on) the hinge's body (module docstring).
+    Shared by the quasi-steady and unsteady kernels."""
+    for i in range(jnt_ids.shape[0]):
+        j = jnt_ids[i]
+        k = jnt_slot[i]
+        ax = xaxis[j, 0]
+        ay = xaxis[j, 1]
+        az = xaxis[j, 2]
+        x0 = xanchor[j, 0]
+        x1 = xanchor[j, 1]
+        x2 = xanchor[j, 2]
+        f0 = sum_f[k, 0]
+        f1 = sum_f[k, 1]
+        f2 = sum_f[k, 2]
+        cx = x1 * f2 - x2 * f1
+        cy = x2 * f0 - x0 * f2
+        cz = x0 * f1 - x1 * f0
+        qfrc[jnt_dof[i]] += (
+            ax * (sum_t[k, 0] - cx) + ay * (sum_t[k, 1] - cy) + az * (sum_t[k, 2] - cz)
+        )
+
+
+#: The compiled helper when numba is there (both the compiled and the interpreted kernels
+#: call it; the interpreted ones are the tests' reference for the strip loops).
+hinge_forces = numba.njit(cache=True, nogil=True)(_hinge_forces) if _HAVE_NUMBA else _hinge_forces
+
+
 def _strip_kernel(
     gust_w: float,
     xpos: np.ndarray,
@@ -138,25 +177,7 @@ def _strip_kernel(
         sum_t[k, 0] = tx_acc
         sum_t[k, 1] = ty_acc
         sum_t[k, 2] = tz_acc
-    for i in range(jnt_ids.shape[0]):
-        j = jnt_ids[i]
-        k = jnt_slot[i]
-        ax = xaxis[j, 0]
-        ay = xaxis[j, 1]
-        az = xaxis[j, 2]
-        x0 = xanchor[j, 0]
-        x1 = xanchor[j, 1]
-        x2 = xanchor[j, 2]
-        f0 = sum_f[k, 0]
-        f1 = sum_f[k, 1]
-        f2 = sum_f[k, 2]
-        # a · (S_T − x × S_F)
-        cx = x1 * f2 - x2 * f1
-        cy = x2 * f0 - x0 * f2
-        cz = x0 * f1 - x1 * f0
-        qfrc[jnt_dof[i]] += (
-            ax * (sum_t[k, 0] - cx) + ay * (sum_t[k, 1] - cy) + az * (sum_t[k, 2] - cz)
-        )
+    hinge_forces(xaxis, xanchor, sum_f, sum_t, jnt_ids, jnt_slot, jnt_dof, qfrc)
 
 
 _strip_kernel_python = _strip_kernel

@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from avc_mj.mj.aero_callback import _HAVE_NUMBA
+from avc_mj.mj.aero_callback import _HAVE_NUMBA, hinge_forces
 
 if _HAVE_NUMBA:
     import numba
@@ -147,24 +147,7 @@ def _unsteady_kernel(
         sums[k, 3] = tx_acc
         sums[k, 4] = ty_acc
         sums[k, 5] = tz_acc
-    for i in range(joints.shape[1]):
-        j = joints[0, i]
-        k = joints[1, i]
-        ax = xaxis[j, 0]
-        ay = xaxis[j, 1]
-        az = xaxis[j, 2]
-        x0 = xanchor[j, 0]
-        x1 = xanchor[j, 1]
-        x2 = xanchor[j, 2]
-        f0 = sums[k, 0]
-        f1 = sums[k, 1]
-        f2 = sums[k, 2]
-        cx = x1 * f2 - x2 * f1
-        cy = x2 * f0 - x0 * f2
-        cz = x0 * f1 - x1 * f0
-        qfrc[joints[2, i]] += (
-            ax * (sums[k, 3] - cx) + ay * (sums[k, 4] - cy) + az * (sums[k, 5] - cz)
-        )
+    hinge_forces(xaxis, xanchor, sums[:, :3], sums[:, 3:], joints[0], joints[1], joints[2], qfrc)
 
 
 _unsteady_kernel_python = _unsteady_kernel
