@@ -56,14 +56,15 @@ def small(tmp_path_factory):
 def test_every_closed_loop_eigenvalue_in_the_left_half_plane(small) -> None:
     sc, des = small
     # LQR and LQR + piezo: all eigenvalues strictly stable (margin: the slowest closed-loop
-    # root, a first-order flight mode, is at Re = -0.186 1/s)
+    # root, a first-order flight mode, is at Re = -0.183 1/s; it moves with the design's
+    # linearisation step, docs/aircraft_study.md)
     for k in ("lqr", "lqr_piezo"):
         assert des.closed_loop_max_real[k] < -0.1, k
         assert des.sampled_radius[k] < 1.0
     # unsteady air (the shipped theory): the open loop does not flutter (with quasi-steady
     # air its twist modes do, Re ≈ +2.16 1/s); neither it nor piezo damping can move the
     # neutral flight roots (position, heading): their largest Re is numerically zero
-    # (measured 2e-11; 1e-6 is the FD linearisation's noise floor)
+    # (measured 4e-9; 1e-6 is the FD linearisation's noise floor)
     assert abs(des.closed_loop_max_real["open_loop"]) < 1e-6
     assert abs(des.closed_loop_max_real["piezo_damping"]) < 1e-6
     for loop in ("lqr", "lqr_piezo"):
