@@ -51,6 +51,33 @@ except ImportError:  # pragma: no cover - numba is a declared dependency
 GustFunction = Callable[[float], float]
 
 
+def _strip_kinematics(
+    xpos: np.ndarray, xmat: np.ndarray, cvel: np.ndarray, com: np.ndarray, b: int, off: float
+) -> tuple[float, float, float, float, float, float, float, float, float]:
+    """Of segment body ``b``: span direction e = −(body y axis), the strip point p at ``off``
+    along it from the body origin, the twist θ (elevation of the chord axis = body x axis),
+    the twist rate θ̇ (angular velocity about e) and the world-z velocity of p (``cvel`` is
+    about the subtree centre ``com``). Shared by the quasi-steady and unsteady kernels."""
+    ex = -xmat[b, 1]
+    ey = -xmat[b, 4]
+    ez = -xmat[b, 7]
+    px = xpos[b, 0] + off * ex
+    py = xpos[b, 1] + off * ey
+    pz = xpos[b, 2] + off * ez
+    wx = cvel[b, 0]
+    wy = cvel[b, 1]
+    wz = cvel[b, 2]
+    vz = cvel[b, 5] + wx * (py - com[1]) - wy * (px - com[0])
+    theta = math.asin(min(1.0, max(-1.0, xmat[b, 6])))
+    theta_dot = wx * ex + wy * ey + wz * ez
+    return ex, ey, ez, px, py, pz, theta, theta_dot, vz
+
+
+strip_kinematics = (
+    numba.njit(cache=True, nogil=True)(_strip_kinematics) if _HAVE_NUMBA else _strip_kinematics
+)
+
+
 def _hinge_forces(
     xaxis: np.ndarray,
     xanchor: np.ndarray,
@@ -127,20 +154,9 @@ def _strip_kernel(
     for k in range(n - 1, -1, -1):
         b = bodies[k]
         # span direction e = −(body y axis); chord axis x = body x axis
-        ex = -xmat[b, 1]
-        ey = -xmat[b, 4]
-        ez = -xmat[b, 7]
-        px = xpos[b, 0] + offset[k] * ex
-        py = xpos[b, 1] + offset[k] * ey
-        pz = xpos[b, 2] + offset[k] * ez
-        wx = cvel[b, 0]
-        wy = cvel[b, 1]
-        wz = cvel[b, 2]
-        rx = px - com[0]
-        ry = py - com[1]
-        vz = cvel[b, 5] + wx * ry - wy * rx
-        theta = math.asin(min(1.0, max(-1.0, xmat[b, 6])))
-        theta_dot = wx * ex + wy * ey + wz * ez
+        ex, ey, ez, px, py, pz, theta, theta_dot, vz = strip_kinematics(
+            xpos, xmat, cvel, com, b, offset[k]
+        )
         wg = gust_w * factor[k]
         lift = (
             coef[0, k]

@@ -8,11 +8,9 @@ interpreted as the tests' reference (``_unsteady_kernel_python``).
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
-from avc_mj.mj.aero_callback import _HAVE_NUMBA, hinge_forces
+from avc_mj.mj.aero_callback import _HAVE_NUMBA, hinge_forces, strip_kinematics
 
 if _HAVE_NUMBA:
     import numba
@@ -89,20 +87,9 @@ def _unsteady_kernel(
         b = ints[4 + k]
         off = table[0, k]
         wid = table[1, k]
-        ex = -xmat[b, 1]
-        ey = -xmat[b, 4]
-        ez = -xmat[b, 7]
-        px = xpos[b, 0] + off * ex
-        py = xpos[b, 1] + off * ey
-        pz = xpos[b, 2] + off * ez
-        wx = cvel[b, 0]
-        wy = cvel[b, 1]
-        wz = cvel[b, 2]
-        rx = px - com[0]
-        ry = py - com[1]
-        vz = cvel[b, 5] + wx * ry - wy * rx
-        theta = math.asin(min(1.0, max(-1.0, xmat[b, 6])))
-        theta_dot = wx * ex + wy * ey + wz * ez
+        ex, ey, ez, px, py, pz, theta, theta_dot, vz = strip_kinematics(
+            xpos, xmat, cvel, com, b, off
+        )
         wg = gust_w * table[2, k]
         q = table[10, k] * theta + table[11, k] * theta_dot + table[12, k] * vz
         rate = table[13, k]
