@@ -86,6 +86,22 @@ def _leaf_paths(d, prefix=()):
             yield prefix + (k,)
 
 
+def _corrupt(data: dict, path: tuple, action: str, value) -> None:
+    """Replace, delete or add an unknown sibling of the leaf at ``path``, in place."""
+    target = data
+    for k in path[:-1]:
+        target = target[k]
+    if action == "replace":
+        target[path[-1]] = value
+    elif action == "delete":
+        if isinstance(target, list):
+            target.pop(path[-1])
+        else:
+            del target[path[-1]]
+    elif isinstance(target, dict):
+        target[path[-1] + "_x"] = value
+
+
 def _parsed(path: Path) -> dict:
     with open(path, "rb") as fh:
         data = tomllib.load(fh)
@@ -123,19 +139,7 @@ BAD_VALUES = st.one_of(
 def test_scenario_corruptions_give_project_errors(file_index, which, action, value):
     data = _parsed(SHIPPED[file_index])
     paths = [p for p in _leaf_paths(data) if p != ("wing",)]
-    path = paths[which % len(paths)]
-    target = data
-    for k in path[:-1]:
-        target = target[k]
-    if action == "replace":
-        target[path[-1]] = value
-    elif action == "delete":
-        if isinstance(target, list):
-            target.pop(path[-1])
-        else:
-            del target[path[-1]]
-    elif isinstance(target, dict):
-        target[path[-1] + "_x"] = value
+    _corrupt(data, paths[which % len(paths)], action, value)
     file = WORK / f"scenario_{file_index}.toml"
     file.write_text(_dump(data), encoding="utf-8")
     try:
@@ -311,19 +315,7 @@ def test_wing_corruptions_name_the_wing_file(file_index, which, action, value):
     with open(WING_FILES[file_index], "rb") as fh:
         data = tomllib.load(fh)
     paths = list(_leaf_paths(data))
-    path = paths[which % len(paths)]
-    target = data
-    for k in path[:-1]:
-        target = target[k]
-    if action == "replace":
-        target[path[-1]] = value
-    elif action == "delete":
-        if isinstance(target, list):
-            target.pop(path[-1])
-        else:
-            del target[path[-1]]
-    elif isinstance(target, dict):
-        target[path[-1] + "_x"] = value
+    _corrupt(data, paths[which % len(paths)], action, value)
     file = WORK / f"wing_{file_index}.toml"
     file.write_text(_dump(data), encoding="utf-8")
     try:
