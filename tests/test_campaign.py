@@ -248,3 +248,41 @@ def test_progress_redraws_only_on_a_terminal():
     for _ in range(3):
         p.tick()
     assert tty.getvalue().count("\r") == 3 and tty.getvalue().endswith("\n")
+
+
+CRITICAL = """
+name = "critical"
+duration_s = 10.0
+segments = 32
+sampling = "grid"
+[gust]
+reference_velocity_m_s = 0.1
+[axes]
+gradient_ft = [350.0]
+speed_m_s = [27.0]
+altitude_m = [19000.0]
+variant = ["open_loop", "lqr+piezo_damping"]
+[linear]
+bending_modes = 16
+torsion_modes = 16
+"""
+
+
+def test_linear_screen_within_two_percent_of_mujoco(tmp_path):
+    """The shipped campaign's largest gust (H = 350 ft at 27 m/s, 19 km), open loop and
+    Kalman LQR + piezo damping: the linear screen's envelope (16 + 16 modes, balanced
+    truncation, outputs at the record's 2 ms instants) against MuJoCo's (32 segments,
+    geometrically exact) within the 2 % of issue 14, each quantity judged against its
+    largest value (envelope.compare_linear)."""
+    c = load_campaign(_write(tmp_path, CRITICAL))
+    summary = run_campaign(c, tmp_path / "out", workers=2, linear_only=True, plots=False)
+    env = json.loads((tmp_path / "out" / "envelope.json").read_text())
+    cmp = env["linear_vs_mujoco"]
+    worst = max(cmp["rows"], key=lambda r: r["rel"])
+    print(
+        f"linear vs MuJoCo on {cmp['cases']} cases: max {100 * worst['rel']:.2f} % "
+        f"({worst['metric']}: {worst['linear']:.4g} vs {worst['mujoco']:.4g}); "
+        f"screen order {env['linear_timing']['reduced_order']}"
+    )
+    assert summary["done"] == 2 and cmp["cases"] == 2
+    assert cmp["max_rel_difference"] <= 0.02

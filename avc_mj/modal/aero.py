@@ -77,7 +77,7 @@ def drag_torsion_stiffness(model: ModalModel, params: AeroParams) -> np.ndarray:
     s, w = model.quad.s_m, model.quad.weight_m
     props = model.section_arrays(s)
     drag = strip_loads_steady(params, props["chord_m"], props["elastic_axis_chord"]).drag_n_per_m
-    arm = np.clip(s[None, :] - s[:, None], 0.0, None)  # (σ − s)+ at station rows s, columns σ
+    arm = model.quadrature_arm()  # (σ − s)+ at station rows s, columns σ
     m_z = arm @ (w * drag)
     nb = model.nb
     k = np.zeros((model.n, model.n))

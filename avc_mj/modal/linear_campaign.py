@@ -19,7 +19,8 @@ the moment's extremes and the converse), the perturbation about the undeformed s
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, replace
 
 import control
 import numpy as np
@@ -30,6 +31,13 @@ from avc_mj.modal.aero import aeroelastic_state_space, unsteady_modal_aero
 from avc_mj.modal.model import ROOT_SHEAR, ModalModel
 from avc_mj.physics.aero import strip_loads_linear, strip_loads_steady
 from avc_mj.physics.gusts import SpanwiseDistribution
+
+#: Nanoseconds per second: the grid on which the step and sample periods are compared.
+NS_PER_S = 1_000_000_000
+
+#: Steps whose outputs are kept and reduced together into the envelope (fewer numpy calls
+#: per step; a numerical setting, not physics).
+ENVELOPE_CHUNK_STEPS = 200
 
 #: Output order of the linear envelope (record signal names of the MuJoCo side, plus shear).
 LINEAR_OUTPUTS = ("tip_w_m", "tip_theta_rad", "root_bending_nm", "root_torque_nm", "root_shear_n")
@@ -203,7 +211,9 @@ class LinearCondition:
 
     x⁺ = Ad x + Bv V + Bg w_g,  y = C x + Dv V + Dg w_g (y in :data:`LINEAR_OUTPUTS` order);
     V = clip(−F x − K x̂, ±v_max) every ``control_every`` steps (F None and no estimator:
-    open loop; x̂ from ``estimator``).
+    open loop; x̂ from ``estimator``). ``C_off``, ``Dv_off``, ``Dg_off`` (n_off, ny, ·):
+    the outputs at the offsets ``offsets_s`` into a step (V and w_g held over it; offset 0
+    is C, Dv, Dg), so that a case can be sampled where the MuJoCo record samples it.
     """
 
     Ad: np.ndarray
@@ -216,6 +226,14 @@ class LinearCondition:
     v_max_v: np.ndarray
     control_every: int
     estimator: Estimator | None = None
+    offsets_s: tuple[float, ...] = (0.0,)
+    C_off: np.ndarray | None = None
+    Dv_off: np.ndarray | None = None
+    Dg_off: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        if self.C_off is None:
+            self.C_off, self.Dv_off, self.Dg_off = self.C[None], self.Dv[None], self.Dg[None]
 
     @property
     def controlled(self) -> bool:
@@ -230,11 +248,14 @@ def linear_condition(
     v_max_v: np.ndarray | None = None,
     control_period_s: float | None = None,
     estimator: Estimator | None = None,
+    output_offsets_s: tuple[float, ...] = (0.0,),
 ) -> LinearCondition:
     """Discretise (exact ZOH) a state space from :func:`aeroelastic_root_state_space`.
 
     ``feedback``: (np, nx) gain F of V = −F x on this state space's states; ``estimator``:
-    a Kalman filter whose sensor rows ``Cs``, ``Ds`` are this state space's.
+    a Kalman filter whose sensor rows ``Cs``, ``Ds`` are this state space's;
+    ``output_offsets_s``: instants into a step (0 first, each < ``dt_s``) where the outputs
+    are wanted, from the exact ZOH transition over the offset.
     """
     inputs, outputs = list(ss.input_labels), list(ss.output_labels)
     v_cols = sig.positions(inputs, sig.VOLTAGE)
@@ -253,6 +274,16 @@ def linear_condition(
         if every < 1 or abs(ratio - every) > 1e-9 * ratio:
             raise ValueError(f"control period {control_period_s} s is not a multiple of {dt_s} s")
     nv = len(v_cols)
+    offsets = tuple(float(o) for o in output_offsets_s)
+    if not offsets or offsets[0] != 0.0 or any(not 0.0 < o < dt_s for o in offsets[1:]):
+        raise ValueError(f"output offsets {offsets} must start at 0 and lie in [0, {dt_s})")
+    c_off, dv_off, dg_off = [C], [D[:, v_cols]], [D[:, i_g]]
+    for tau in offsets[1:]:  # x(t + tau) = Phi(tau) x + Gamma(tau) u, u held
+        part = control.c2d(ss, tau, method="zoh")
+        c_off.append(C @ np.asarray(part.A))
+        g = C @ np.asarray(part.B)
+        dv_off.append(g[:, v_cols] + D[:, v_cols])
+        dg_off.append(g[:, i_g] + D[:, i_g])
     return LinearCondition(
         Ad,
         Bd[:, v_cols],
@@ -264,6 +295,10 @@ def linear_condition(
         np.full(nv, np.inf) if v_max_v is None else np.asarray(v_max_v, dtype=float),
         every,
         estimator,
+        offsets,
+        np.stack(c_off),
+        np.stack(dv_off),
+        np.stack(dg_off),
     )
 
 
@@ -286,12 +321,71 @@ def sensor_residual(model: ModalModel) -> np.ndarray:
     converged structural compliance (:data:`RESIDUAL_MODES` modes) less ``model``'s. Added
     to the screen's sensor feedthrough (the left-out modes respond quasi-statically within
     a control period), it gives the Kalman loop the collocated gain MuJoCo's chain has."""
+    return output_residual(model)[4:]
+
+
+def output_residual(model: ModalModel) -> np.ndarray:
+    """(4 + np, np) static residual flexibility of the modes ``model`` leaves out, from the
+    patch voltages to :meth:`ModalModel.output_matrix`'s rows (tip w and twist, root moment
+    and torque by mode displacement, sensors): the converged compliance
+    (:data:`RESIDUAL_MODES` modes) less ``model``'s. The patches' moment jumps at their
+    ends, so their static response converges slowly in assumed modes."""
     fine = ModalModel(model.wing, RESIDUAL_MODES, RESIDUAL_MODES)
 
     def compliance(m: ModalModel) -> np.ndarray:
-        return m.sensor_rows @ np.linalg.solve(m.K, m.Eu)
+        return m.output_matrix() @ np.linalg.solve(m.K, m.Eu)
 
     return compliance(fine) - compliance(model)
+
+
+def with_tip_residual(ss: control.StateSpace, residual: np.ndarray) -> control.StateSpace:
+    """``ss`` with the static residual V → (tip w, tip twist) (the first two rows of
+    :func:`output_residual`) added to its tip outputs' voltage feedthrough."""
+    outs, ins = list(ss.output_labels), list(ss.input_labels)
+    v_cols = sig.positions(ins, sig.VOLTAGE)
+    D = np.asarray(ss.D).copy()
+    for j, name in enumerate((sig.TIP_W, sig.TIP_THETA)):
+        D[outs.index(name), v_cols] += residual[j]
+    return control.ss(
+        ss.A, ss.B, ss.C, D, states=ss.state_labels, inputs=ins, outputs=outs, name=ss.name
+    )
+
+
+def reduce_screen_models(
+    models: list[tuple[control.StateSpace, np.ndarray | None, Estimator | None]],
+    rtol: float,
+) -> tuple[list[tuple[control.StateSpace, np.ndarray | None, Estimator | None]], int | None]:
+    """Balanced truncation (:mod:`avc_mj.modal.reduction`) of every condition's screen
+    model to one common order (they are stepped together), from the gust and the voltages
+    to every output and the static feedback's combinations F x (the Kalman filter reads
+    the sensor outputs). Returns the models (unchanged when one cannot be reduced: not
+    stable, or nothing to remove) and the order (None: not reduced)."""
+    from avc_mj.modal.reduction import balance
+
+    def parts(ss, F):
+        ins = list(ss.input_labels)
+        cols = [*sig.positions(ins, sig.VOLTAGE), ins.index(sig.GUST)]
+        C = np.asarray(ss.C)
+        return np.asarray(ss.A), np.asarray(ss.B)[:, cols], C if F is None else np.vstack([C, F])
+
+    bals = [balance(*parts(ss, F)) for ss, F, _ in models]
+    if any(b is None for b in bals):
+        return models, None
+    order = max(b.order_for(rtol) for b in bals)
+    if order >= min(ss.nstates for ss, _, _ in models):
+        return models, None
+    out = []
+    for (ss, F, est), bal in zip(models, bals, strict=True):
+        T, Ti = bal.truncate(order)
+        a, b = np.asarray(ss.A), np.asarray(ss.B)
+        ss_r = control.ss(
+            T @ a @ Ti, T @ b, np.asarray(ss.C) @ Ti, np.asarray(ss.D),
+            inputs=list(ss.input_labels), outputs=list(ss.output_labels),
+            states=[f"z{i + 1}" for i in range(order)], name=ss.name,
+        )  # fmt: skip
+        est_r = None if est is None else replace(est, Cs=est.Cs @ Ti)
+        out.append((ss_r, None if F is None else F @ Ti, est_r))
+    return out, order
 
 
 def _pad(a: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
@@ -300,17 +394,47 @@ def _pad(a: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
     return out
 
 
+def sample_mask(
+    n_steps: int, dt_s: float, offsets_s: tuple[float, ...], sample_s: float
+) -> np.ndarray:
+    """(n_steps, n_off) True where a sample instant i·``sample_s`` falls at offset j of step k
+    (the MuJoCo record's grid seen from a screen stepping at ``dt_s``)."""
+    mask = np.zeros((n_steps, len(offsets_s)), dtype=bool)
+    t = np.arange(int(np.floor((n_steps - 1) * dt_s / sample_s + 1e-9)) + 1) * sample_s
+    k = np.floor(t / dt_s + 1e-9).astype(int)
+    tau = t - k * dt_s
+    for j, o in enumerate(offsets_s):
+        hit = np.abs(tau - o) <= 1e-9 * dt_s
+        mask[k[hit], j] = True
+    if not np.all(mask.any(axis=1) | ~np.isin(np.arange(n_steps), k)):
+        raise ValueError(f"sample offsets {sorted(set(np.round(tau, 12)))} not all in {offsets_s}")
+    return mask
+
+
+def output_offsets_s(dt_s: float, sample_s: float) -> tuple[float, ...]:
+    """The distinct offsets into a ``dt_s`` step of the instants i·``sample_s`` (0 first),
+    on a nanosecond grid (the periods' common multiple repeats them)."""
+    a, b = round(dt_s * NS_PER_S), round(sample_s * NS_PER_S)
+    count = a // math.gcd(a, b)  # samples in one common period lcm(a, b) / b
+    return tuple(sorted({(i * b % a) / NS_PER_S for i in range(count)}))
+
+
 def batch_envelope(
-    conditions: list[LinearCondition], gusts: list[np.ndarray]
+    conditions: list[LinearCondition],
+    gusts: list[np.ndarray],
+    mask: np.ndarray | None = None,
 ) -> list[dict[str, np.ndarray]]:
     """Step every case of every condition together; return each condition's envelope.
 
     Parameters
     ----------
     conditions : list of LinearCondition
-        All with the same state, voltage and output sizes and the same ``dt``.
+        All with the same state, voltage and output sizes, the same ``dt`` and offsets.
     gusts : list of arrays
-        Per condition, (n_steps + 1, n_cases) gust velocity (m/s) at each step's start.
+        Per condition, (n_steps, n_cases) gust velocity (m/s) held over each step.
+    mask : array (n_steps, n_offsets) of bool, optional
+        Which offsets of each step are sample instants (:func:`sample_mask`); default: the
+        step starts only.
 
     Returns
     -------
@@ -321,92 +445,160 @@ def batch_envelope(
     g_count = len(conditions)
     n_steps = gusts[0].shape[0]
     width = max(g.shape[1] for g in gusts)
-    Gs = np.zeros((g_count, n_steps, width))
+    Gs = np.zeros((n_steps, g_count, 1, width))
     for k, g in enumerate(gusts):
         if g.shape[0] != n_steps:
             raise ValueError("every condition needs the same number of steps")
-        Gs[k, :, : g.shape[1]] = g
+        Gs[:, k, 0, : g.shape[1]] = g
     A = np.stack([c.Ad for c in conditions])
     Bv = np.stack([c.Bv for c in conditions])
     Bg = np.stack([c.Bg for c in conditions])[:, :, None]
-    C = np.stack([c.C for c in conditions])
-    Dv = np.stack([c.Dv for c in conditions])
-    Dg = np.stack([c.Dg for c in conditions])[:, :, None]
-    nx, nv, ny = A.shape[1], Bv.shape[2], C.shape[1]
-    has_fb = [c.controlled for c in conditions]
+    n_off = conditions[0].C_off.shape[0]
+    if mask is None:
+        mask = np.zeros((n_steps, n_off), dtype=bool)
+        mask[:, 0] = True
+    nx, nv, ny = A.shape[1], Bv.shape[2], conditions[0].C.shape[0]
     F = np.stack([c.F if c.F is not None else np.zeros((nv, nx)) for c in conditions])
     vmax = np.stack([c.v_max_v for c in conditions])[:, :, None]
+    vmin = -vmax
     every = {c.control_every for c in conditions if c.controlled} or {1}
     if len(every) > 1:
         raise ValueError("every controlled condition needs the same control period")
     ctrl_every = every.pop()
-    any_fb = any(has_fb)
+    any_fb = any(c.controlled for c in conditions)
     ests = [c.estimator for c in conditions]
-    any_est = any(e is not None for e in ests)
-    if any_est:  # Kalman filters, zero-padded to the largest design state and sensor count
-        ne = max(e.A.shape[0] for e in ests if e is not None)
-        ns = max(e.C.shape[0] for e in ests if e is not None)
-        zero = Estimator(*(np.zeros((0, 0)) for _ in range(8)))
-        es = [e if e is not None else zero for e in ests]
-        eA = np.stack([_pad(e.A, (ne, ne)) for e in es])
-        eB = np.stack([_pad(e.B, (ne, nv)) for e in es])
-        eC = np.stack([_pad(e.C, (ns, ne)) for e in es])
-        eD = np.stack([_pad(e.D, (ns, nv)) for e in es])
-        eL = np.stack([_pad(e.L, (ne, ns)) for e in es])
-        eK = np.stack([_pad(e.K, (nv, ne)) for e in es])
-        eCs = np.stack([_pad(e.Cs, (ns, nx)) for e in es])
-        eDs = np.stack([_pad(e.Ds, (ns, nv)) for e in es])
-        Xh = np.zeros((g_count, ne, width))
-    X = np.zeros((g_count, nx, width))
-    V = np.zeros((g_count, nv, width))
-    y_max = np.full((g_count, ny, width), -np.inf)
-    y_min = np.full((g_count, ny, width), np.inf)
-    v_max = np.full((g_count, width), -np.inf) if nv else None
-    v_min = np.full((g_count, width), np.inf) if nv else None
-    im, it = 2, 3
-    t_at_mmax = np.zeros((g_count, width))
-    t_at_mmin = np.zeros((g_count, width))
-    m_at_tmax = np.zeros((g_count, width))
-    m_at_tmin = np.zeros((g_count, width))
+    ne = max((e.A.shape[0] for e in ests if e is not None), default=0)
+    # the state S = [x; x̂; V] (V the held voltages) and its linear maps; per controlled step
+    #   x̂ ← Mh S (the Kalman predict + correct with the held V), V ← clip(−[F K] [x; x̂]),
+    # then y = CD S + Dg w_g at every offset of the step and x ← AB S + Bg w_g
+    Mh = np.zeros((g_count, ne, nx + ne + nv))
+    FK = np.concatenate([F, np.zeros((g_count, nv, ne))], axis=2)
+    for i, e in enumerate(ests):
+        if e is None:
+            continue
+        m = e.A.shape[0]
+        L = e.L
+        Mh[i, :m, :nx] = L @ e.Cs
+        Mh[i, :m, nx : nx + m] = e.A - L @ e.C @ e.A
+        Mh[i, :m, nx + ne :] = e.B - L @ e.C @ e.B + L @ (e.Ds - e.D)
+        FK[i, :, nx : nx + m] = e.K
+    AB = np.concatenate([A, np.zeros((g_count, nx, ne)), Bv], axis=2)
+    c_all = np.stack([np.concatenate(list(c.C_off)) for c in conditions])
+    dv_all = np.stack([np.concatenate(list(c.Dv_off)) for c in conditions])
+    CD = np.concatenate([c_all, np.zeros((g_count, c_all.shape[1], ne)), dv_all], axis=2)
+    Dg = np.stack([np.concatenate(list(c.Dg_off)) for c in conditions])[:, :, None]
+    S = np.zeros((g_count, nx + ne + nv, width))
+    X, Xh, V = S[:, :nx], S[:, nx : nx + ne], S[:, nx + ne :]
+    env = _Envelope(g_count, ny, width, nv)
+    chunk = min(n_steps, ENVELOPE_CHUNK_STEPS)
+    y_buf = np.empty((chunk, g_count, n_off * ny, width))
+    v_buf = np.empty((chunk, g_count, nv, width))
     for k in range(n_steps):
-        g = Gs[:, k, None, :]
+        i = k % chunk
+        g = Gs[k]
         if any_fb and k % ctrl_every == 0:
-            command = -(F @ X)
-            if any_est:  # predict with the held voltages, correct with the sensors
-                y_s = eCs @ X + eDs @ V
-                x_pred = eA @ Xh + eB @ V
-                Xh = x_pred + eL @ (y_s - eC @ x_pred - eD @ V)
-                command -= eK @ Xh
-            V = np.clip(command, -vmax, vmax)
-        Y = C @ X + Dg * g
-        if nv:
-            Y += Dv @ V
-            v_max = np.maximum(v_max, V.max(axis=1))
-            v_min = np.minimum(v_min, V.min(axis=1))
-        up, dn = Y[:, im] > y_max[:, im], Y[:, im] < y_min[:, im]
-        t_at_mmax = np.where(up, Y[:, it], t_at_mmax)
-        t_at_mmin = np.where(dn, Y[:, it], t_at_mmin)
-        up, dn = Y[:, it] > y_max[:, it], Y[:, it] < y_min[:, it]
-        m_at_tmax = np.where(up, Y[:, im], m_at_tmax)
-        m_at_tmin = np.where(dn, Y[:, im], m_at_tmin)
-        np.maximum(y_max, Y, out=y_max)
-        np.minimum(y_min, Y, out=y_min)
-        X = A @ X + Bg * g
-        if nv:
-            X += Bv @ V
-    out = []
-    for k, gust in enumerate(gusts):
-        n = gust.shape[1]
+            if ne:
+                Xh[...] = Mh @ S
+            command = -(FK @ S[:, : nx + ne])
+            np.minimum(np.maximum(command, vmin, out=command), vmax, out=V)  # the clip
+        np.matmul(CD, S, out=y_buf[i])
+        y_buf[i] += Dg * g
+        v_buf[i] = V
+        X[...] = AB @ S + Bg * g
+        if i == chunk - 1 or k == n_steps - 1:
+            m = i + 1
+            env.update(
+                y_buf[:m].reshape(m, g_count, n_off, ny, width), mask[k - i : k + 1], v_buf[:m]
+            )
+    return [env.result(k, gust.shape[1]) for k, gust in enumerate(gusts)]
+
+
+def threaded_envelopes(
+    conditions: list[LinearCondition],
+    gusts: list[np.ndarray],
+    mask: np.ndarray | None = None,
+    threads: int = 1,
+) -> list[dict[str, np.ndarray]]:
+    """:func:`batch_envelope` with the conditions split into ``threads`` groups of about
+    equal case count, stepped in parallel threads (numpy's matrix products release the
+    GIL; each condition's numbers do not depend on its group)."""
+    n = max(1, min(int(threads), len(conditions)))
+    if n == 1:
+        return batch_envelope(conditions, gusts, mask)
+    from concurrent.futures import ThreadPoolExecutor
+
+    order = sorted(range(len(conditions)), key=lambda i: -gusts[i].shape[1])
+    groups: list[list[int]] = [[] for _ in range(n)]
+    load = [0] * n
+    for i in order:  # largest first onto the lightest group
+        j = load.index(min(load))
+        groups[j].append(i)
+        load[j] += gusts[i].shape[1]
+    with ThreadPoolExecutor(n) as pool:
+        parts = list(
+            pool.map(
+                lambda grp: batch_envelope(
+                    [conditions[i] for i in grp], [gusts[i] for i in grp], mask
+                ),
+                groups,
+            )
+        )
+    out: list[dict[str, np.ndarray]] = [{} for _ in conditions]
+    for grp, envs in zip(groups, parts, strict=True):
+        for i, env in zip(grp, envs, strict=True):
+            out[i] = env
+    return out
+
+
+class _Envelope:
+    """Running extremes of the outputs and voltages, and the correlated loads (the torque
+    at the moment's first extreme and the converse), per condition and case."""
+
+    def __init__(self, g_count: int, ny: int, width: int, nv: int) -> None:
+        self.y_max = np.full((g_count, ny, width), -np.inf)
+        self.y_min = np.full((g_count, ny, width), np.inf)
+        self.v_max = np.full((g_count, width), -np.inf) if nv else None
+        self.v_min = np.full((g_count, width), np.inf) if nv else None
+        self.t_at_mmax = np.zeros((g_count, width))
+        self.t_at_mmin = np.zeros((g_count, width))
+        self.m_at_tmax = np.zeros((g_count, width))
+        self.m_at_tmin = np.zeros((g_count, width))
+
+    def update(self, y: np.ndarray, mask: np.ndarray, v: np.ndarray) -> None:
+        """A chunk of steps: y (m, g_count, n_off, ny, width) at every offset, ``mask``
+        (m, n_off) the sample instants among them, v (m, g_count, nv, width) the voltages."""
+        steps, offsets = np.nonzero(mask)  # the sample instants, in time order
+        if steps.size == 0:
+            return
+        flat = y[steps, :, offsets]  # (n_samples, g_count, ny, width)
+        hi, lo = flat.max(axis=0), flat.min(axis=0)
+        im, it = LINEAR_OUTPUTS.index("root_bending_nm"), LINEAR_OUTPUTS.index("root_torque_nm")
+        for j, other, at_max, at_min in (
+            (im, it, self.t_at_mmax, self.t_at_mmin),
+            (it, im, self.m_at_tmax, self.m_at_tmin),
+        ):  # the other load at the chunk's first extreme, kept if it beats the running one
+            i_hi = flat[:, :, j].argmax(axis=0)[None]
+            i_lo = flat[:, :, j].argmin(axis=0)[None]
+            at_hi = np.take_along_axis(flat[:, :, other], i_hi, axis=0)[0]
+            at_lo = np.take_along_axis(flat[:, :, other], i_lo, axis=0)[0]
+            np.copyto(at_max, at_hi, where=hi[:, j] > self.y_max[:, j])
+            np.copyto(at_min, at_lo, where=lo[:, j] < self.y_min[:, j])
+        np.maximum(self.y_max, hi, out=self.y_max)
+        np.minimum(self.y_min, lo, out=self.y_min)
+        if self.v_max is not None and v.shape[2]:
+            np.maximum(self.v_max, v.max(axis=(0, 2)), out=self.v_max)
+            np.minimum(self.v_min, v.min(axis=(0, 2)), out=self.v_min)
+
+    def result(self, k: int, n: int) -> dict[str, np.ndarray]:
         env = {}
         for j, name in enumerate(LINEAR_OUTPUTS):
-            env[f"{name}_max"] = y_max[k, j, :n].copy()
-            env[f"{name}_min"] = y_min[k, j, :n].copy()
-        if nv:
-            env["voltage_v_max"] = v_max[k, :n].copy()
-            env["voltage_v_min"] = v_min[k, :n].copy()
-        env["root_torque_at_moment_max_nm"] = t_at_mmax[k, :n].copy()
-        env["root_torque_at_moment_min_nm"] = t_at_mmin[k, :n].copy()
-        env["root_bending_at_torque_max_nm"] = m_at_tmax[k, :n].copy()
-        env["root_bending_at_torque_min_nm"] = m_at_tmin[k, :n].copy()
-        out.append(env)
-    return out
+            env[f"{name}_max"] = self.y_max[k, j, :n].copy()
+            env[f"{name}_min"] = self.y_min[k, j, :n].copy()
+        if self.v_max is not None:
+            env["voltage_v_max"] = self.v_max[k, :n].copy()
+            env["voltage_v_min"] = self.v_min[k, :n].copy()
+        env["root_torque_at_moment_max_nm"] = self.t_at_mmax[k, :n].copy()
+        env["root_torque_at_moment_min_nm"] = self.t_at_mmin[k, :n].copy()
+        env["root_bending_at_torque_max_nm"] = self.m_at_tmax[k, :n].copy()
+        env["root_bending_at_torque_min_nm"] = self.m_at_tmin[k, :n].copy()
+        return env

@@ -22,8 +22,10 @@ loads with any mode count. See :meth:`ModalModel.root_load_rows`.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import cached_property
+from typing import Any
 
 import control
 import numpy as np
@@ -109,18 +111,44 @@ class ModalModel:
         self._build()
 
     # -- shapes ----------------------------------------------------------------------------
+    def _at_quadrature(self, key: tuple, s_m: Any, make: Callable[[], Any]) -> Any:
+        """``make()``, remembered (read-only) when ``s_m`` is the quadrature's own stations
+        (the aerodynamic matrices of every flight condition evaluate the same ones)."""
+        if s_m is not self.quad.s_m:
+            return make()
+        cache = self.__dict__.setdefault("_quad_cache", {})
+        if key not in cache:
+            value = make()
+            for arr in value.values() if isinstance(value, dict) else (value,):
+                arr.setflags(write=False)
+            cache[key] = value
+        return cache[key]
+
+    def quadrature_arm(self) -> np.ndarray:
+        """(nq, nq) lever arms (σ − s)+ between the quadrature stations (rows s, columns σ)."""
+        s = self.quad.s_m
+        return self._at_quadrature(("arm",), s, lambda: np.clip(s[None, :] - s[:, None], 0.0, None))
+
     def bending_shapes(self, s_m: np.ndarray, derivative: int = 0) -> np.ndarray:
         """(nb, len(s)) values of φ_i^(derivative)."""
         sign = self.wing.model.bending_sign
-        return np.array(
-            [bending_shape(i + 1, s_m, self.span_m, derivative, sign) for i in range(self.nb)]
-        ).reshape(self.nb, np.size(s_m))
+        return self._at_quadrature(
+            ("phi", derivative),
+            s_m,
+            lambda: np.array(
+                [bending_shape(i + 1, s_m, self.span_m, derivative, sign) for i in range(self.nb)]
+            ).reshape(self.nb, np.size(s_m)),
+        )
 
     def torsion_shapes(self, s_m: np.ndarray, derivative: int = 0) -> np.ndarray:
         """(nt, len(s)) values of ψ_j^(derivative)."""
-        return np.array(
-            [torsion_shape(j + 1, s_m, self.span_m, derivative) for j in range(self.nt)]
-        ).reshape(self.nt, np.size(s_m))
+        return self._at_quadrature(
+            ("psi", derivative),
+            s_m,
+            lambda: np.array(
+                [torsion_shape(j + 1, s_m, self.span_m, derivative) for j in range(self.nt)]
+            ).reshape(self.nt, np.size(s_m)),
+        )
 
     def displacement_maps(self, s_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Rows mapping q to w(s) and θ(s): (len(s), n) each."""
@@ -134,7 +162,7 @@ class ModalModel:
     # -- properties along the span ---------------------------------------------------------
     def section_arrays(self, s_m: np.ndarray) -> dict[str, np.ndarray]:
         """Section properties at stations (EI and GJ include the patch layers)."""
-        return self.sections.arrays(s_m)
+        return self._at_quadrature(("sections",), s_m, lambda: self.sections.arrays(s_m))
 
     def _build(self) -> None:
         s, w = self.quad.s_m, self.quad.weight_m

@@ -13,6 +13,7 @@ its inputs, so an interrupted campaign resumes where it stopped.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import hashlib
 import itertools
 import json
@@ -31,6 +32,7 @@ from avc_mj.core.provenance import versions
 from avc_mj.core.threads import blas_threads
 from avc_mj.physics.gusts import FOOT_M, REGULATION_GRADIENT_RANGE_FT
 from avc_mj.runs.case import Case, run_case
+from avc_mj.runs.engines import default_workers
 from avc_mj.runs.scenario import Scenario, load_scenario
 
 #: Axes a campaign may sweep, with their admissible range (inclusive) and kind.
@@ -119,6 +121,12 @@ class LinearSettings:
     torsion_modes: int = 4
     rerun_critical: bool = True
     tolerance: float = 0.02
+    reduction_rtol: float | None = None  # None: no balanced truncation
+
+
+#: Default ``[linear] reduction_rtol``: Hankel singular values kept above this fraction of
+#: the largest (docs/campaigns.md, "The linear screen"); 0 in the file turns it off.
+REDUCTION_RTOL = 1e-6
 
 
 @dataclass(frozen=True)
@@ -150,6 +158,11 @@ class Campaign:
         rng = np.random.default_rng(self.seed)
         cols = {a.name: a.sample(rng, int(self.cases or 0)) for a in self.axes}
         return [{k: cols[k][i] for k in cols} for i in range(int(self.cases or 0))]
+
+    @functools.cached_property
+    def rho_kg_m3(self) -> float:
+        """Air density of the base scenario's wing (kg/m³)."""
+        return _base_rho(self)
 
     def case_for(self, point: dict[str, Any]) -> Case:
         """The pure case of one point: the base scenario with the point's inputs applied."""
@@ -221,6 +234,7 @@ def load_campaign(path: str | Path) -> Campaign:
         torsion_modes=lt.get_int("torsion_modes", 4, min=1, max=30),
         rerun_critical=lt.get_bool("rerun_critical", True),
         tolerance=lt.get_float("tolerance", 0.02, min=0.0, min_exclusive=True, max=1.0),
+        reduction_rtol=lt.get_float("reduction_rtol", REDUCTION_RTOL, min=0.0, max=0.1) or None,
     )
     lt.finish()
     top.finish()
@@ -339,6 +353,10 @@ def build_case(campaign: Campaign, point: dict[str, Any]) -> Case:
 
 def campaign_rho(campaign: Campaign) -> float:
     """Air density of the base scenario's wing (kg/m³)."""
+    return campaign.rho_kg_m3
+
+
+def _base_rho(campaign: Campaign) -> float:
     sc = campaign.scenario
     wing = sc.wing_for(sc.variants[0])
     return float(wing.aero.rho_kg_m3) if wing.aero is not None else RHO_SEA_LEVEL_KG_M3
@@ -429,23 +447,29 @@ def _condition_key(point: dict[str, Any]) -> str:
 
 
 def linear_screen(
-    campaign: Campaign, points: list[tuple[str, dict[str, Any]]]
+    campaign: Campaign, points: list[tuple[str, dict[str, Any]]], threads: int | None = None
 ) -> tuple[dict[str, dict[str, Any]], dict[str, Any]]:
     """The fast linear path over the given (hash, point) cases (module
     :mod:`avc_mj.modal.linear_campaign`): returns each case's linear envelope (or the reason
-    it was skipped) and timing."""
+    it was skipped) and timing. ``threads``: stepping threads (default: the cores this
+    process may use)."""
     from avc_mj.modal.linear_campaign import (
         aeroelastic_root_state_space,
-        batch_envelope,
         design_projection,
         linear_condition,
-        sensor_residual,
+        output_offsets_s,
+        output_residual,
+        reduce_screen_models,
+        sample_mask,
+        threaded_envelopes,
+        with_tip_residual,
     )
     from avc_mj.modal.model import ModalModel
     from avc_mj.runs.control_setup import make_controller
     from avc_mj.runs.scenario import build_gust
 
     start = time.perf_counter()
+    threads = default_workers() if threads is None else int(threads)
     out: dict[str, dict[str, Any]] = {}
     groups: dict[str, list[tuple[str, dict[str, Any]]]] = {}
     for h, p in points:
@@ -456,8 +480,13 @@ def linear_screen(
     dt = min(periods) if periods else (sc.sample_period_s or 0.005)
     n_steps = int(math.floor(sc.duration_s / dt + 1e-9)) + 1
     t = np.arange(n_steps) * dt
-    conds, gusts, members = [], [], []
+    sample_s = sc.sample_period_s or dt  # the MuJoCo record's grid, seen from the screen
+    offsets = output_offsets_s(dt, sample_s)
+    mask = sample_mask(n_steps, dt, offsets, sample_s)
+    conds, gusts, members, pending = [], [], [], []
     residuals: dict[Any, np.ndarray] = {}
+    models: dict[Any, Any] = {}
+    plants: dict[Any, Any] = {}
     with blas_threads():
         for items in groups.values():
             case0 = campaign.case_for(items[0][1])
@@ -467,18 +496,30 @@ def linear_screen(
                     out[h] = {"skipped": "the linear path needs [flight] aero = true"}
                 continue
             wing = scen.wing_for(variant)
-            model = ModalModel(wing, lin.bending_modes, lin.torsion_modes)
-            ss = aeroelastic_root_state_space(model, wing.aero, scen.spanwise)
+            key = (wing.structure, wing.patches, lin.bending_modes, lin.torsion_modes)
+            if key not in models:  # structural: the same at every flight condition
+                models[key] = ModalModel(wing, lin.bending_modes, lin.torsion_modes)
+            model = models[key]
+            ss_key = (key, wing.aero, scen.spanwise)  # open and closed loop share it
+            if ss_key not in plants:
+                plants[ss_key] = aeroelastic_root_state_space(model, wing.aero, scen.spanwise)
+            ss = plants[ss_key]
             F, estimator = None, None
             if variant.controller.kind != "none":
                 from avc_mj.modal.aero import aeroelastic_state_space
 
-                design = ModalModel(wing, scen.design_bending_modes, scen.design_torsion_modes)
-                plant = (
-                    aeroelastic_state_space(design, wing.aero, scen.spanwise)
-                    if scen.design_with_aero
-                    else design.state_space()
-                )
+                d_key = (*key[:2], scen.design_bending_modes, scen.design_torsion_modes)
+                if d_key not in models:
+                    models[d_key] = ModalModel(wing, *d_key[2:])
+                design = models[d_key]
+                p_key = (d_key, wing.aero, scen.spanwise, scen.design_with_aero)
+                if p_key not in plants:
+                    plants[p_key] = (
+                        aeroelastic_state_space(design, wing.aero, scen.spanwise)
+                        if scen.design_with_aero
+                        else design.state_space()
+                    )
+                plant = plants[p_key]
                 ctrl = make_controller(
                     variant.controller, design, plant, file=str(sc.source),
                     field=f"variants[{variant.name}]",
@@ -486,31 +527,41 @@ def linear_screen(
                 P = design_projection(model, design.nb, design.nt)
                 Z = np.zeros_like(P)
                 to_design = np.block([[P, Z], [Z, P]])  # screen [q; q̇] -> design [q; q̇]
-                key = (wing.structure, wing.patches, lin.bending_modes, lin.torsion_modes)
-                if key not in residuals:  # structural: the same at every flight condition
-                    residuals[key] = sensor_residual(model)
-                law = _screen_law(ctrl, plant, to_design, ss, residuals[key])
+                if key not in residuals:
+                    residuals[key] = output_residual(model)
+                ss = with_tip_residual(ss, residuals[key])
+                law = _screen_law(ctrl, plant, to_design, ss, residuals[key][4:])
                 if isinstance(law, str):
                     for h, _ in items:
                         out[h] = {"skipped": f"controller {variant.controller.kind}: {law}"}
                     continue
                 F, estimator = law
-            cond = linear_condition(
-                ss, dt, feedback=F, v_max_v=model.v_max_v,
-                control_period_s=(
-                    variant.controller.period_s if variant.controller.kind != "none" else None
-                ),
-                estimator=estimator,
-            )  # fmt: skip
             g = np.empty((n_steps, len(items)))
             for j, (_, p) in enumerate(items):
                 gust = build_gust(campaign.case_for(p).scenario, 0)
                 g[:, j] = 0.0 if gust is None else np.asarray(gust.velocity_m_s(t), dtype=float)
-            conds.append(cond)
+            period = variant.controller.period_s if variant.controller.kind != "none" else None
+            pending.append(((ss, F, estimator), model.v_max_v, period))
             gusts.append(g)
             members.append(items)
+        order = None
+        if pending and lin.reduction_rtol is not None:
+            reduced, order = reduce_screen_models([m for m, _, _ in pending], lin.reduction_rtol)
+            pending = [(m, vm, per) for m, (_, vm, per) in zip(reduced, pending, strict=True)]
+        for (ss, F, estimator), v_max, period in pending:
+            conds.append(
+                linear_condition(
+                    ss,
+                    dt,
+                    feedback=F,
+                    v_max_v=v_max,
+                    control_period_s=period,
+                    estimator=estimator,
+                    output_offsets_s=offsets,
+                )  # fmt: skip
+            )
         built = time.perf_counter()
-        envs = batch_envelope(conds, gusts) if conds else []
+        envs = threaded_envelopes(conds, gusts, mask, threads) if conds else []
     for items, env in zip(members, envs, strict=True):
         for j, (h, _) in enumerate(items):
             out[h] = {k: float(v[j]) for k, v in env.items()}
@@ -519,6 +570,9 @@ def linear_screen(
         "cases": len(points),
         "conditions": len(conds),
         "dt_s": dt,
+        "sample_offsets_s": list(offsets),
+        "reduced_order": order,
+        "threads": threads,
         "build_s": built - start,
         "wall_s": wall,
         "cases_per_s": len(points) / wall if wall > 0 else None,
