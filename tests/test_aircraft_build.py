@@ -138,3 +138,20 @@ def test_bad_aircraft_field_names_file_and_field() -> None:
     data["flight"]["speeed_m_s"] = 1.0
     with pytest.raises(ConfigError, match="did you mean 'speed_m_s'"):
         aircraft_from_dict(data, "x.toml", AIRCRAFT)
+
+
+def test_aircraft_refuses_a_non_default_kussner() -> None:
+    """The aircraft keeps the two-term Küssner states: a wing with ``kussner = "minimax5"``
+    is refused naming the wing file and the field."""
+    data = load_toml(HALE)
+    wing = load_toml(AIRCRAFT / data["wing"])
+    wing["aero"]["kussner"] = "minimax5"
+    data["wing"] = wing
+    with pytest.raises(ConfigError) as err:
+        aircraft_from_dict(data, "x.toml", AIRCRAFT)
+    assert (err.value.file, err.value.field, err.value.value) == (
+        "x.toml:wing",
+        "aero.kussner",
+        "minimax5",
+    )
+    assert "sears_sparks" in err.value.allowed

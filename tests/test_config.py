@@ -194,3 +194,23 @@ def test_patch_angle_of_90_degrees_is_refused(uav_path):
     assert "< 90" in err.value.allowed
     projected = {"angle_deg": 90.0, "spanwise_extent": "projected"}
     assert load_wing(uav_path, overrides={"patches": projected}).patches is not None
+
+
+def test_bad_kussner_choice_names_file_field_value_and_choices(uav_path):
+    """``[aero] kussner`` is one of KUSSNER_CHOICES; a typo is a ConfigError naming the file,
+    the field, the value and the choices (with a suggestion); the default is Sears &
+    Sparks's two terms, so every existing wing file is unchanged."""
+    from avc_mj.config.aero import KUSSNER_CHOICES, AeroParams
+
+    assert load_wing(uav_path).aero.kussner == "sears_sparks"
+    assert load_wing(uav_path, overrides={"aero": {"kussner": "minimax5"}}).aero.kussner == (
+        "minimax5"
+    )
+    with pytest.raises(ConfigError) as err:
+        load_wing(uav_path, overrides={"aero": {"kussner": "minimax"}})
+    e = err.value
+    assert (e.file, e.field, e.value) == (str(uav_path), "aero.kussner", "minimax")
+    assert all(c in e.allowed for c in KUSSNER_CHOICES) and "did you mean 'minimax5'" in e.allowed
+    with pytest.raises(ConfigError) as err:
+        AeroParams(rho_kg_m3=1.2, speed_m_s=10.0, lift_slope_per_rad=6.0, kussner="jones")
+    assert err.value.field == "kussner" and "minimax5" in err.value.allowed

@@ -25,19 +25,25 @@ from avc_mj.config.wing import load_wing
 from avc_mj.mj.build import build_wing
 from avc_mj.mj.callbacks import installed
 from avc_mj.mj.native_callback import REGISTRY, NativeAeroCallback, gust_lookup
-from avc_mj.mj.native_data import FIELD, POINTER_FIELDS, data_offsets
+from avc_mj.mj.native_data import FIELD, POINTER_FIELDS, data_offsets, model_timestep_offset
 from avc_mj.mj.sim import SimOptions, simulate
 from avc_mj.mj.unsteady import add_lag_states
 from avc_mj.mj.unsteady_callback import BACKEND_ENV, NativeUnsteadyAeroCallback, make_callback
 from avc_mj.physics.gusts import OneMinusCosine
 
 THEORIES = ("quasi_steady", "unsteady")
+#: ... and the unsteady theory with the five-term Küssner fit (two gust terms integrated
+#: exactly for a held gust: the compiled hook reads the step from mjModel).
+WITH_MINIMAX5 = (*THEORIES, "unsteady_minimax5")
 TOL = 1e-12
 
 
 def _wing(theory: str, carrier: bool, segments: int = 8):
     wing = load_wing(WINGS / "thesis_uav_wing.toml")
-    params = replace(wing.aero, theory=theory)
+    if theory == "unsteady_minimax5":
+        params = replace(wing.aero, theory="unsteady", kussner="minimax5")
+    else:
+        params = replace(wing.aero, theory=theory)
     wm = _on_a_heaving_body(wing, segments, "w_") if carrier else build_wing(wing, segments)
     if params.unsteady:
         wm = add_lag_states(wm, params)
@@ -73,9 +79,13 @@ def test_data_offsets_are_the_fields_the_bindings_see() -> None:
         assert word == getattr(d, name).ctypes.data, name
     t = ctypes.c_double.from_address(d._address + int(off[FIELD["time"]])).value
     assert t == 0.123
+    # the model's step, read by the compiled hook for the exact gust-state update
+    wm.model.opt.timestep = 0.000321
+    step = ctypes.c_double.from_address(wm.model._address + model_timestep_offset()).value
+    assert step == 0.000321
 
 
-@pytest.mark.parametrize("theory", THEORIES)
+@pytest.mark.parametrize("theory", WITH_MINIMAX5)
 @pytest.mark.parametrize("carrier", [False, True], ids=["clamped", "moving_carrier"])
 def test_native_forces_equal_the_python_callback(theory: str, carrier: bool) -> None:
     """Generalized forces (every dof, the carrier's included) and act_dot of the compiled
@@ -103,7 +113,7 @@ def test_native_forces_equal_the_python_callback(theory: str, carrier: bool) -> 
     assert np.abs(state - python.state).max() <= TOL * np.abs(python.state).max()
 
 
-@pytest.mark.parametrize("theory", THEORIES)
+@pytest.mark.parametrize("theory", WITH_MINIMAX5)
 def test_short_run_equals_the_python_callback_run(theory: str, monkeypatch) -> None:
     """:func:`simulate` (the runs' loop) with the native default and with the Python
     callback ($AVC_MJ_AERO_CALLBACK=python) through a gust: the same record (1e-12)."""

@@ -130,6 +130,52 @@ def test_held_section_sharp_edged_gust_follows_kussner() -> None:
     )
 
 
+def test_held_section_with_minimax5_kussner_follows_exact_psi() -> None:
+    """``kussner = "minimax5"``: the held strip's lift (solve_ivp, as above) follows the exact
+    ψ within 1e-2 on s in (0, 60] (the fit's own error is 0.0053: tools/fit_kussner.py),
+    and the rounded constants stay within 0.006 of the exact ψ from s = 1e-4 to 2000."""
+    params = AeroParams(
+        rho_kg_m3=1.225, speed_m_s=50.0, lift_slope_per_rad=2 * np.pi, kussner="minimax5"
+    )
+    model = UnsteadyStripModel(params, 2.0, 0.4, n_strips=1)
+    assert model.n_gust == 5
+    assert sum(bj for bj, _ in th.KUSSNER_MINIMAX5) == pytest.approx(1.0, abs=1e-12)
+    b, v, ng = 1.0, 50.0, model.n_gust
+    s_all = np.unique(
+        np.r_[np.geomspace(1e-4, 1.0, 40), np.linspace(1.0, 60.0, 60), np.geomspace(60, 2e3, 20)]
+    )
+    exact = th.kussner_exact(s_all)
+    fit_gap = np.abs(th.kussner_approx(s_all, th.KUSSNER_MINIMAX5) - exact).max()
+    s_out = s_all[s_all <= 60.0]
+
+    def rhs(_t: float, y: np.ndarray) -> np.ndarray:
+        _, _, xg_dot = model.evaluate(0.0, 0.0, 0.0, 1.0, np.zeros((2, 1)), y.reshape(ng, 1))
+        return xg_dot.ravel()
+
+    sol = scipy.integrate.solve_ivp(
+        rhs,
+        (0.0, s_out[-1] * b / v),
+        np.zeros(ng),
+        t_eval=s_out * b / v,
+        method="Radau",  # the γ = 200 penetration term is stiff
+        rtol=1e-10,
+        atol=1e-13,
+    )
+    lift = [
+        model.evaluate(0.0, 0.0, 0.0, 1.0, np.zeros((2, 1)), y.reshape(ng, 1))[0].lift_n_per_m[0]
+        for y in sol.y.T
+    ]
+    psi = np.array(lift) / (2 * np.pi * 1.225 * v * b)
+    gap = np.abs(psi - exact[: s_out.size]).max()
+    print(
+        f"minimax5 Küssner: held strip vs exact ψ on (0, 60]: max gap {gap:.4f}; constants vs "
+        f"exact on [1e-4, 2000]: {fit_gap:.4f}"
+    )
+    assert psi == pytest.approx(th.kussner_approx(s_out, th.KUSSNER_MINIMAX5), abs=1e-7)
+    assert gap < 1e-2
+    assert fit_gap < 0.006
+
+
 def test_circulatory_and_noncirculatory_parts_add_up_to_quasi_steady() -> None:
     wing, params = _goland()
     model = ModalModel(wing, *MODES)

@@ -23,16 +23,20 @@ from avc_mj.mj.unsteady import LAG_RATE_DT, add_lag_states, lag_timestep_limit_s
 from avc_mj.mj.unsteady_callback import UnsteadyAeroCallback, make_callback
 from avc_mj.modal.aero import aeroelastic_state_space
 from avc_mj.modal.model import ModalModel
+from avc_mj.physics import theodorsen as th
 
 GOLAND = WINGS / "goland_wing.toml"
 
 
-def _goland(zeta: float = 0.0, cd0: float = 0.0, speed_m_s: float = 120.0):
+def _goland(
+    zeta: float = 0.0, cd0: float = 0.0, speed_m_s: float = 120.0, kussner: str = "sears_sparks"
+):
     data = load_toml(GOLAND)
     data["structure"]["damping_ratio"] = zeta
     data["aero"]["cd0"] = cd0
     data["aero"]["theory"] = "unsteady"
     data["aero"]["speed_m_s"] = speed_m_s
+    data["aero"]["kussner"] = kussner
     return wing_from_dict(data, source="<goland unsteady>")
 
 
@@ -90,9 +94,10 @@ def _analytic_a(wm, params) -> tuple[np.ndarray, np.ndarray]:
     lc = 2 * np.pi * rho * v * b
     A1, b1, A2, b2 = 0.165, 0.0455, 0.335, 0.3  # R.T. Jones
     B1, g1, B2, g2 = 0.5, 0.13, 0.5, 1.0  # Küssner two-term
+    kus = ((B1, g1), (B2, g2)) if params.kussner == "sears_sparks" else th.KUSSNER_MINIMAX5
     A0, r = 1 - A1 - A2, v / b
     q_q, q_v = v * T, b * (0.5 - a) * T - W  # Q = q_q q + q_v v
-    lag_lift = lc * np.array([A1 * b1, A2 * b2, B1 * g1, B2 * g2])
+    lag_lift = lc * np.array([A1 * b1, A2 * b2] + [bj * gj for bj, gj in kus])
     # loads per unit span: L = lc A0 Q + Σ c_i x_i + πρb²V θ̇; M = b(½ + a) L_c − πρb³V(½ − a) θ̇
     arm = b * (0.5 + a)
     lnc, mnc = np.pi * rho * b**2 * v, -np.pi * rho * b**3 * v * (0.5 - a)
@@ -107,7 +112,7 @@ def _analytic_a(wm, params) -> tuple[np.ndarray, np.ndarray]:
         act_rows[sl, :nv] = r * q_q
         act_rows[sl, nv : 2 * nv] = r * q_v
         act_rows[sl, 2 * nv + i * n : 2 * nv + (i + 1) * n] = -r * beta * np.eye(n)
-    for j, gamma in enumerate((g1, g2)):
+    for j, (_, gamma) in enumerate(kus):
         o = (2 + j) * n
         act_rows[o : o + n, 2 * nv + o : 2 * nv + o + n] = -r * gamma * np.eye(n)
     A = np.zeros((2 * nv + na, 2 * nv + na))
@@ -119,11 +124,15 @@ def _analytic_a(wm, params) -> tuple[np.ndarray, np.ndarray]:
     return A, b_gust
 
 
-@pytest.mark.parametrize("segments", [1, 2])
-def test_linearised_a_with_lag_states_equals_analytic_a(segments) -> None:
+@pytest.mark.parametrize(
+    ("segments", "kussner"), [(1, "sears_sparks"), (2, "sears_sparks"), (1, "minimax5")]
+)
+def test_linearised_a_with_lag_states_equals_analytic_a(segments, kussner) -> None:
     """One segment (the typical section the issue names; the builder takes it from code)
-    and two (the smallest a file may ask for)."""
-    wing = _goland(zeta=0.02)
+    and two (the smallest a file may ask for); with the five-term Küssner fit the two fast
+    gust states are integrated exactly (zero-order hold) and linearize inverts their map as
+    such: the continuous rows −γ V/b come back to the same 1e-8."""
+    wing = _goland(zeta=0.02, kussner=kussner)
     params = wing.aero
     wm = add_lag_states(build_wing(wing, segments), params)
     with installed(UnsteadyAeroCallback(wm, params)):
@@ -155,9 +164,13 @@ def test_goland_flutter_mujoco_vs_modal(segments: int) -> None:
     assert mj.omega_rad_s == pytest.approx(modal.omega_rad_s, rel=2e-3)
 
 
-def test_sharp_edged_gust_responses_of_both_models_agree() -> None:
-    """Unit sharp-edged gust on the Goland wing at 100 m/s: tip deflection over 0.3 s."""
-    wing = _goland(speed_m_s=100.0)
+@pytest.mark.parametrize("kussner", ["sears_sparks", "minimax5"])
+def test_sharp_edged_gust_responses_of_both_models_agree(kussner: str) -> None:
+    """Unit sharp-edged gust on the Goland wing at 100 m/s: tip deflection over 0.3 s. With
+    the five-term Küssner fit MuJoCo integrates its two fast gust states exactly for the
+    held gust and the modal model (continuous, exact zero-order-hold response) carries
+    them as stiff states: the same 1e-2."""
+    wing = _goland(speed_m_s=100.0, kussner=kussner)
     params = wing.aero
     wm = add_lag_states(build_wing(wing, 16), params)
     m = wm.model
@@ -180,7 +193,10 @@ def test_sharp_edged_gust_responses_of_both_models_agree() -> None:
     modal = control.forced_response(sys, T=np.concatenate([[0.0], t]), U=np.hstack([u[:, :1], u]))
     w_modal = modal.outputs[0][1:]
     err = np.abs(np.array(tip) - w_modal).max() / np.abs(w_modal).max()
-    print(f"sharp gust: tip w peak {np.abs(w_modal).max():.4e} m, MuJoCo vs modal {err:.2e}")
+    print(
+        f"sharp gust ({kussner}): tip w peak {np.abs(w_modal).max():.4e} m, "
+        f"MuJoCo vs modal {err:.2e}"
+    )
     assert err < 1e-2
 
 
@@ -220,6 +236,15 @@ def test_timestep_bound_and_callback_choice() -> None:
     assert isinstance(qs, AeroCallback) and not isinstance(qs, UnsteadyAeroCallback)
     with pytest.raises(AvcMjError):
         UnsteadyAeroCallback(wm, wing.aero)  # no lag actuator
+    # five-term Küssner: its two fast terms (γ > EXACT_GUST_RATE) are exact and do not bound
+    # the step; the fastest explicit rate is then γ_3 = 0.5057 (Jones's β <= 0.3)
+    k5 = replace(wing.aero, kussner="minimax5")
+    assert lag_timestep_limit_s(wm, k5) == pytest.approx(
+        LAG_RATE_DT * b / 120.0 / th.KUSSNER_MINIMAX5[2][1]
+    )
+    w5 = add_lag_states(wm, k5)
+    assert w5.model.na == 7 * 4
+    assert list(UnsteadyAeroCallback(w5, k5).exact_act_rows()) == list(range(5 * 4, 7 * 4))
 
 
 def test_two_models_in_one_process() -> None:
@@ -321,3 +346,43 @@ def test_apparent_mass_on_a_wing_with_lag_hinges_has_no_in_plane_part() -> None:
         ke_ref += 0.5 * m_a * ell**3 / 12 * (chord @ omega) ** 2
     print(f"apparent-mass kinetic energy: tendons {ke_code:.8e}, frames {ke_ref:.8e}")
     assert ke_code == pytest.approx(ke_ref, rel=1e-7)
+
+
+def test_held_section_in_a_sharp_edged_gust_follows_exact_kussner() -> None:
+    """One Goland segment held still (qpos = qvel = 0 before every step) in a unit
+    sharp-edged gust at 100 m/s with ``kussner = "minimax5"``, at the normal step: the strip
+    lift over a_l ρ V b follows the exact ψ(s) (Sears transform) within 1e-2 over 60
+    semichords. The lift of step n is the kernel's at t_n (``cb.state``, evaluated before the
+    step's integration: ψ(0) = 0 at n = 0, no one-step delay to account for). The budget:
+    the fit's 0.0053 plus the explicit Euler error of the slow gust terms at
+    (fastest explicit rate) × dt = LAG_RATE_DT (measured vs the 5-term ψ itself below, ~0.005);
+    the two fast terms are exact for the held gust."""
+    wing = _goland(speed_m_s=100.0, kussner="minimax5")
+    params = wing.aero
+    wm = add_lag_states(build_wing(wing, 1), params)
+    m = wm.model
+    cb = UnsteadyAeroCallback(wm, params, gust=lambda t: 1.0)
+    b, v = float(cb.strips.semichord_m[0]), params.speed_m_s
+    assert m.opt.timestep == pytest.approx(lag_timestep_limit_s(build_wing(wing, 1), params))
+    assert m.opt.timestep * v / b == pytest.approx(LAG_RATE_DT / th.KUSSNER_MINIMAX5[2][1])
+    steps = int(np.ceil(60.0 * b / v / m.opt.timestep))
+    d = mujoco.MjData(m)
+    lift = np.empty(steps)
+    with installed(cb):
+        for i in range(steps):
+            d.qpos[:] = 0.0
+            d.qvel[:] = 0.0
+            mujoco.mj_step(m, d)
+            lift[i] = cb.state[0, 4]
+    s = v * m.opt.timestep * np.arange(steps) / b
+    psi = lift / cb.strips.lift_per_downwash[0]
+    vs_fit = np.abs(psi - th.kussner_approx(s, th.KUSSNER_MINIMAX5)).max()
+    pick = np.unique(np.r_[np.arange(1, 30), np.geomspace(30, steps - 1, 40).astype(int)])
+    gap = np.abs(psi[pick] - th.kussner_exact(s[pick]))
+    print(
+        f"held section, minimax5, {v * m.opt.timestep / b:.3f} semichords a step: max "
+        f"|ψ_MuJoCo − ψ_exact| {gap.max():.4f} (at s = {s[pick][np.argmax(gap)]:.2f}), "
+        f"vs the 5-term ψ {vs_fit:.4f}"
+    )
+    assert psi[0] == 0.0
+    assert gap.max() < 1e-2

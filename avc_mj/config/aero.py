@@ -17,6 +17,11 @@ _AERO_FILE = "<aero>"
 #: ``[aero] theory``: quasi-steady strip theory (thesis Eq. 3.13, C(k) = 1) or unsteady strip
 #: theory (Wagner lag, Küssner gust penetration, apparent mass; docs/aerodynamics.md).
 THEORIES = ("quasi_steady", "unsteady")
+#: ``[aero] kussner``: the exponential approximation of Küssner's sharp-edged-gust function
+#: of the unsteady theory (:data:`avc_mj.physics.theodorsen.KUSSNER_APPROXIMATIONS`):
+#: Sears & Sparks's two terms (up to 0.094 from the exact psi) or the five-term minimax fit
+#: (within 0.0053 of it; docs/aerodynamics.md).
+KUSSNER_CHOICES = ("sears_sparks", "minimax5")
 FloatArray = NDArray[np.float64]
 
 
@@ -125,6 +130,11 @@ class AeroParams:
         With ``theory = "unsteady"``: add the non-circulatory acceleration terms (the air's
         apparent mass pi rho b^2 at mid-chord and pitch inertia pi rho b^4 / 8). Default
         True (Theodorsen's theory); ignored by the quasi-steady theory.
+    kussner : {"sears_sparks", "minimax5"}
+        With ``theory = "unsteady"``: the Küssner approximation (:data:`KUSSNER_CHOICES`).
+        Default "sears_sparks" (two gust states per strip); "minimax5": five states, within
+        0.0053 of the exact function (docs/aerodynamics.md). Wing models only: the aircraft
+        refuses anything but the default.
     """
 
     rho_kg_m3: float
@@ -141,6 +151,7 @@ class AeroParams:
     noncirculatory_rate_terms: bool = True
     theory: str = "quasi_steady"
     apparent_mass: bool = True
+    kussner: str = "sears_sparks"
 
     def __post_init__(self) -> None:
         for name in (
@@ -162,6 +173,8 @@ class AeroParams:
             raise ConfigError(_AERO_FILE, "speed_m_s", self.speed_m_s, ">= 0")
         if self.theory not in THEORIES:
             raise ConfigError(_AERO_FILE, "theory", self.theory, f"one of {THEORIES}")
+        if self.kussner not in KUSSNER_CHOICES:
+            raise ConfigError(_AERO_FILE, "kussner", self.kussner, f"one of {KUSSNER_CHOICES}")
         if self.aileron is not None and not isinstance(self.aileron, AileronParams):
             raise ConfigError(_AERO_FILE, "aileron", self.aileron, "an AileronParams or None")
 
@@ -204,6 +217,7 @@ def read_aero_table(t: Table, span_m: float) -> AeroParams:
     noncirc = t.get_bool("noncirculatory_rate_terms", True)
     theory = t.get_str("theory", "quasi_steady", choices=THEORIES)
     apparent = t.get_bool("apparent_mass", True)
+    kussner = t.get_str("kussner", "sears_sparks", choices=KUSSNER_CHOICES)
     ail_t = t.get_table("aileron")
     aileron = None
     if ail_t is not None:
@@ -231,6 +245,7 @@ def read_aero_table(t: Table, span_m: float) -> AeroParams:
         noncirculatory_rate_terms=noncirc,
         theory=theory,
         apparent_mass=apparent,
+        kussner=kussner,
     )
 
 

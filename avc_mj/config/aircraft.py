@@ -14,6 +14,7 @@ from typing import Any
 
 from avc_mj.config.tomlcheck import Table, load_toml
 from avc_mj.config.wing import WingConfig, load_wing, wing_from_dict
+from avc_mj.core.errors import ConfigError
 
 
 @dataclass(frozen=True)
@@ -187,6 +188,12 @@ def aircraft_from_dict(
     top.finish()
     if wing.aero is None:
         raise top.error("wing", str(wing.source), "a wing file with an [aero] table")
+    if wing.aero.kussner != "sears_sparks":
+        # the aircraft's strips (AngleLag) and its MuJoCo lag actuator keep the two-term
+        # Küssner states (no exact integration of fast terms there; docs/aircraft.md)
+        raise ConfigError(
+            str(wing.source), "aero.kussner", wing.aero.kussner, "'sears_sparks' in an aircraft"
+        )
     return AircraftConfig(
         name=name,
         description=description,

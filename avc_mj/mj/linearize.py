@@ -23,7 +23,11 @@ Activations (the lag and gust states of unsteady strip theory, :mod:`avc_mj.mj.u
 are integrated by explicit Euler, act⁺ = act + h·act_dot(q, v, act, u), so their rows
 invert exactly as A_c[act] = (A_d[act] − I[act]) / h, B_c[act] = B_d[act] / h; the forces
 they cause enter the velocity rows as ∂f/∂act = M̃ A_d[v, act] / h. Such a model gains the
-states ``act[x_w1[k]]`` ... and, with its gust actuator, the input ``w_gust``.
+states ``act[x_w1[k]]`` ... and, with its gust actuator, the input ``w_gust``. The fast
+Küssner states that the installed callback integrates exactly for a held gust
+(:data:`avc_mj.mj.unsteady_callback.EXACT_GUST_RATE`) are decoupled first-order filters of
+the gust whose map is the zero-order hold x⁺ = a x + b_d w, a = e^{λh}: their rows invert
+as λ = ln(a)/h, b = λ b_d / (a − 1) (b = b_d/h at a = 1), exactly.
 """
 
 from __future__ import annotations
@@ -36,9 +40,10 @@ import scipy.linalg
 from avc_mj.controllers import signals as sig
 from avc_mj.core.errors import ArgumentError
 from avc_mj.mj.build import WingModel
+from avc_mj.mj.callbacks import ACT_REGISTRY
 from avc_mj.mj.integrator import MJ_INTEGRATORS, stiffness_and_mass, temporary_options
 from avc_mj.mj.unsteady_callback import GUST_ACTUATOR, LAG_ACTUATOR
-from avc_mj.physics.theodorsen import JONES_WAGNER, KUSSNER
+from avc_mj.physics.theodorsen import JONES_WAGNER
 
 METHODS = ("euler", "logm")
 
@@ -120,6 +125,9 @@ def linearize(
         mujoco.mjd_transitionFD(m, d, eps, True, Ad, Bd, Cd, Dd)
     if method == "euler":
         Ac, Bc = _invert_euler(m, M, Ad, Bd, dt)
+        cb = ACT_REGISTRY.get(m._address)
+        exact = cb.exact_act_rows() if hasattr(cb, "exact_act_rows") else np.zeros(0, int)
+        _invert_hold(Ac, Bc, Ad, Bd, 2 * nv + exact, dt)
     else:
         Ac = np.real(scipy.linalg.logm(Ad)) / dt
         Bc = np.linalg.solve(Ad - np.eye(nx), Ac @ Bd)
@@ -156,12 +164,33 @@ def _activation_states(wm: WingModel) -> tuple[np.ndarray, list[str]]:
     if lag_id < 0:
         return np.zeros(0, dtype=int), []
     adr, num = int(m.actuator_actadr[lag_id]), int(m.actuator_actnum[lag_id])
+    n_gust = num // wm.segments - len(JONES_WAGNER)  # the Küssner terms of the model's build
+    if num % wm.segments or n_gust < 1:
+        raise ArgumentError(
+            "model",
+            num,
+            f"(Wagner + Küssner terms) × {wm.segments} activations on '{LAG_ACTUATOR}'",
+        )
     tags = [f"x_w{i + 1}" for i in range(len(JONES_WAGNER))]
-    tags += [f"x_g{j + 1}" for j in range(len(KUSSNER))]
+    tags += [f"x_g{j + 1}" for j in range(n_gust)]
     names = [f"act[{t}[{k}]]" for t in tags for k in range(wm.segments)]
-    if len(names) != num:
-        raise ArgumentError("model", num, f"{len(names)} activations on '{LAG_ACTUATOR}'")
     return adr + np.arange(num), names
+
+
+def _invert_hold(
+    Ac: np.ndarray, Bc: np.ndarray, Ad: np.ndarray, Bd: np.ndarray, rows: np.ndarray, h: float
+) -> None:
+    """Rows ``rows`` of (Ac, Bc) from the zero-order-hold map of decoupled first-order
+    states (module docstring), in place; checks that A_d has only their diagonal there."""
+    for r in rows:
+        a = Ad[r, r]
+        off = np.abs(np.delete(Ad[r], r)).max(initial=0.0)
+        if off > 1e-9 * max(abs(a), 1.0) or not 0.0 < a <= 1.0:
+            raise ArgumentError("model", int(r), "a decoupled decaying gust state (exact row)")
+        lam = np.log(a) / h
+        Ac[r] = 0.0
+        Ac[r, r] = lam
+        Bc[r] = Bd[r] / h if a == 1.0 else lam * Bd[r] / (a - 1.0)
 
 
 def _invert_euler(

@@ -47,6 +47,7 @@ from avc_mj.mj.native_data import (
     data_offsets,
     f64_ptr,
     i64_ptr,
+    model_timestep_offset,
     void_ptr,
 )
 from avc_mj.mj.native_kernels import _unsteady_kernel_numba
@@ -82,6 +83,7 @@ _O_QFRC, _O_SPRING, _O_DAMPER = _OFF["qfrc_passive"], _OFF["qfrc_spring"], _OFF[
 _O_ACT, _O_ACT_DOT = _OFF["act"], _OFF["act_dot"]
 _O_CTRL, _O_TIME = _OFF["ctrl"], _OFF["time"]
 _APPLY_FT = apply_ft_function()
+_O_TIMESTEP = model_timestep_offset()
 
 
 # -- compiled helpers ----------------------------------------------------------------------
@@ -224,6 +226,7 @@ def _act_dyn(m_ptr, d_ptr, actuator_id):  # noqa: ANN001, ANN202 - C signature m
         _f64(_field(d, _O_SPRING), (nv,)),
         _f64(_field(d, _O_DAMPER), (nv,)),
         _f64(_field(d, _O_CTRL), (row[_NU],)),
+        carray(f64_ptr(m + _O_TIMESTEP), (1,))[0],
         True,
         state,
         sums,

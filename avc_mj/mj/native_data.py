@@ -117,6 +117,46 @@ def data_offsets() -> np.ndarray:
     return np.array([first[name] for name in FIELD], dtype=np.int64)
 
 
+#: Two distinctive time steps of the probe models of :func:`model_timestep_offset`.
+_PROBE_STEPS = (0.0009765625 * 1.171875, 0.0009765625 * 1.359375)
+
+
+@functools.cache
+def model_timestep_offset() -> int:
+    """Byte offset of ``opt.timestep`` in ``mjModel`` (the compiled unsteady hook reads the
+    step of the exact gust-state update, :data:`avc_mj.mj.unsteady_callback.EXACT_GUST_RATE`).
+
+    Found like :func:`data_offsets`: ``mjOption`` is a struct inside ``mjModel`` after its
+    size fields, ``timestep`` its first field; the scan looks for the first word holding a
+    distinctive step on a probe model, then checks that a second step moves that word and
+    that a second probe model has it at the same offset.
+    """
+    word = ctypes.c_int64
+    found = []
+    for xml in _PROBES:
+        m = mujoco.MjModel.from_xml_string(xml)
+        m.opt.timestep = _PROBE_STEPS[0]
+        bits = int(np.float64(_PROBE_STEPS[0]).view(np.int64))
+        base = int(m._address)
+        off = next(
+            (
+                o
+                for o in range(0, _SCAN_LIMIT_BYTES, 8)
+                if word.from_address(base + o).value == bits
+            ),
+            None,
+        )
+        if off is None:
+            raise AvcMjError("native callback: mjModel's opt.timestep not located")
+        m.opt.timestep = _PROBE_STEPS[1]
+        if word.from_address(base + off).value != int(np.float64(_PROBE_STEPS[1]).view(np.int64)):
+            raise AvcMjError("native callback: mjModel's opt.timestep not located")
+        found.append(off)
+    if found[0] != found[1]:
+        raise AvcMjError("native callback: mjModel's opt.timestep offset differs between models")
+    return found[0]
+
+
 @functools.cache
 def mujoco_library() -> ctypes.CDLL:
     """The MuJoCo shared library the Python bindings loaded (the same handle: dlopen of a

@@ -8,6 +8,8 @@ interpreted as the tests' reference (``_unsteady_kernel_python``).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from avc_mj.mj.aero_callback import _HAVE_NUMBA, hinge_forces, strip_kinematics
@@ -16,7 +18,9 @@ if _HAVE_NUMBA:
     import numba
 
 #: Rows of the unsteady coefficient table ``table`` (per strip, per unit span), followed by
-#: two rows per lag term (lift per state lc A_i β_i, β_i) and per gust term (lc B_j γ_j, γ_j).
+#: two rows per lag term (lift per state lc A_i β_i, β_i) and three per gust term
+#: (lc B_j γ_j, γ_j, and 1 where the term is integrated exactly for a held gust, else 0:
+#: :data:`avc_mj.mj.unsteady_callback.EXACT_GUST_RATE`).
 _U_ROWS = (
     "offset",  # strip centre − hinge along the span, m
     "width",  # strip width, m
@@ -55,6 +59,7 @@ def _unsteady_kernel(
     spring: np.ndarray,
     damper: np.ndarray,
     ctrl: np.ndarray,
+    dt: float,
     rebuild: bool,
     state: np.ndarray,
     sums: np.ndarray,
@@ -64,11 +69,15 @@ def _unsteady_kernel(
     ``ints``: [n_lag, n_gust, act address, gust actuator id, body ids...]; ``joints`` (3, nj):
     joint ids, strip slots, dof addresses; ``table``: :data:`_U_ROWS` then the lag and gust
     rows. Activations are term-major (x_w1 of every strip, x_w2, ..., x_g1, ...). The gust
-    is ``gust_fn_w`` plus the gust actuator's ``ctrl``. ``rebuild``: set ``qfrc`` to
-    spring + damper (what ``mj_passive`` sums on this model) before adding, so that a call in
-    the actuation stage is idempotent (``mjd_transitionFD`` skips the position and velocity
-    stages when it perturbs ``act`` and ``ctrl``). ``state`` (n, 6): θ, θ̇, ẇ, w_g, lift,
-    moment per strip; ``sums`` (n, 6): reverse cumulative force and moment sums (scratch).
+    is ``gust_fn_w`` plus the gust actuator's ``ctrl``. A gust term flagged exact gets the
+    derivative that makes one explicit step of ``dt`` (the model's time step) the exact
+    update for the gust held over the step, x⁺ = x e^{−a} + (w_g/γ)(1 − e^{−a}),
+    a = γ (V/b) dt: x' = (1 − e^{−a})/dt · (w_g/γ − x); the others get
+    x' = (V/b)(w_g − γ x). ``rebuild``: set ``qfrc`` to spring + damper (what ``mj_passive``
+    sums on this model) before adding, so that a call in the actuation stage is idempotent
+    (``mjd_transitionFD`` skips the position and velocity stages when it perturbs ``act``
+    and ``ctrl``). ``state`` (n, 6): θ, θ̇, ẇ, w_g, lift, moment per strip; ``sums`` (n, 6):
+    reverse cumulative force and moment sums (scratch).
     """
     n_lag = ints[0]
     n_gust = ints[1]
@@ -99,10 +108,16 @@ def _unsteady_kernel(
             circ += table[_N_FIXED + 2 * i, k] * x
             act_dot[adr + i * n + k] = rate * (q - table[_N_FIXED + 2 * i + 1, k] * x)
         for j in range(n_gust):
-            r = _N_FIXED + 2 * (n_lag + j)
+            r = _N_FIXED + 2 * n_lag + 3 * j
             x = act[adr + (n_lag + j) * n + k]
             circ += table[r, k] * x
-            act_dot[adr + (n_lag + j) * n + k] = rate * (wg - table[r + 1, k] * x)
+            gamma = table[r + 1, k]
+            if table[r + 2, k] != 0.0:
+                act_dot[adr + (n_lag + j) * n + k] = (
+                    -math.expm1(-gamma * rate * dt) / dt * (wg / gamma - x)
+                )
+            else:
+                act_dot[adr + (n_lag + j) * n + k] = rate * (wg - gamma * x)
         lift_pu = circ + table[5, k] * theta_dot
         moment_pu = table[7, k] * circ + table[6, k] + table[8, k] * theta_dot
         lift = lift_pu * wid

@@ -14,7 +14,8 @@
   segment body's inertia: exact for flap and twist; MuJoCo's body mass is isotropic, so on
   a wing with lag hinges it also adds chordwise mass (docs/aerodynamics.md);
 - the time step lowered, if needed, so that (fastest lag rate) × dt <= :data:`LAG_RATE_DT`
-  (the activations are integrated explicitly).
+  (the activations are integrated explicitly; fast Küssner terms, integrated exactly for a
+  held gust, :data:`~avc_mj.mj.unsteady_callback.EXACT_GUST_RATE`, do not count).
 """
 
 from __future__ import annotations
@@ -27,7 +28,12 @@ import numpy as np
 from avc_mj.config.aero import AeroParams
 from avc_mj.core.errors import ArgumentError, AvcMjError
 from avc_mj.mj.build import TRIANGLE_MARGIN, WingModel
-from avc_mj.mj.unsteady_callback import GUST_ACTUATOR, LAG_ACTUATOR, UnsteadyAeroCallback
+from avc_mj.mj.unsteady_callback import (
+    GUST_ACTUATOR,
+    LAG_ACTUATOR,
+    UnsteadyAeroCallback,
+    exact_gust_terms,
+)
 from avc_mj.physics.sections import WingSections
 from avc_mj.physics.unsteady import UnsteadyStripModel
 
@@ -49,10 +55,13 @@ def _strip_model(wm: WingModel, params: AeroParams) -> UnsteadyStripModel:
 
 
 def lag_timestep_limit_s(wm: WingModel, params: AeroParams) -> float:
-    """Largest time step for the lag states at ``params.speed_m_s`` (inf at V = 0)."""
+    """Largest time step for the lag states at ``params.speed_m_s`` (inf at V = 0): the
+    Wagner rates and the Küssner rates integrated explicitly (not the exact ones,
+    :func:`~avc_mj.mj.unsteady_callback.exact_gust_terms`)."""
     strips = _strip_model(wm, params)
+    explicit = strips.gust_rate[~exact_gust_terms(strips.gust_rate)]
     fastest = float(np.max(strips.rate_per_s)) * max(
-        float(strips.lag_rate.max()), float(strips.gust_rate.max())
+        float(strips.lag_rate.max()), float(explicit.max(initial=0.0))
     )
     return np.inf if fastest == 0.0 else LAG_RATE_DT / fastest
 

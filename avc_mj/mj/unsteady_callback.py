@@ -31,6 +31,22 @@ from avc_mj.physics.sections import WingSections
 LAG_ACTUATOR = "aero_lag"
 GUST_ACTUATOR = "w_gust"
 
+#: Küssner terms with a rate γ_j above this (units of V/b, i.e. a penetration time below
+#: half a semichord) are integrated exactly for a gust held over the step: the kernel hands
+#: MuJoCo the derivative (1 − e^{−γ (V/b) dt})/dt · (w_g/γ − x), so that the explicit
+#: update act⁺ = act + dt·act_dot of MuJoCo's euler/implicit integrators is the exact one
+#: (the gust states are a linear filter of the prescribed gust with no feedback from the
+#: wing; docs/aerodynamics.md). Such a term then does not bound the time step
+#: (:func:`avc_mj.mj.unsteady.lag_timestep_limit_s`). 2 lies above every rate of the
+#: default approximations (Jones β <= 0.3, Sears & Sparks γ <= 1: those runs are unchanged
+#: bit for bit) and below the fast terms of the five-term fit (γ = 5.39 and 200).
+EXACT_GUST_RATE = 2.0
+
+
+def exact_gust_terms(gust_rate: np.ndarray) -> np.ndarray:
+    """Which Küssner terms (rates γ_j, units of V/b) the kernel integrates exactly."""
+    return np.asarray(gust_rate, dtype=float) > EXACT_GUST_RATE
+
 
 class UnsteadyAeroCallback(AeroCallback):
     """Unsteady strip aerodynamics (:mod:`avc_mj.physics.unsteady`) for one wing whose model
@@ -119,8 +135,12 @@ class UnsteadyAeroCallback(AeroCallback):
         ]
         for lift, rate in zip(strips.lag_lift_coefficients(), strips.lag_rate, strict=True):
             rows += [lift, rate * ones]
-        for lift, rate in zip(strips.gust_lift_coefficients(), strips.gust_rate, strict=True):
-            rows += [lift, rate * ones]
+        self.exact_gust = exact_gust_terms(strips.gust_rate)
+        self._has_exact = bool(self.exact_gust.any())
+        for lift, rate, exact in zip(
+            strips.gust_lift_coefficients(), strips.gust_rate, self.exact_gust, strict=True
+        ):
+            rows += [lift, rate * ones, float(exact) * ones]
         self.table = np.ascontiguousarray(np.vstack(rows))
         self.ints = np.concatenate(
             [[strips.n_lag, strips.n_gust, self.act_adr, self.gust_actuator_id], self.bodies]
@@ -156,7 +176,10 @@ class UnsteadyAeroCallback(AeroCallback):
 
     def _run(self, d: mujoco.MjData, rebuild: bool) -> None:
         views = self._uviews if self._uviews_of == d._address else self._ubind(d)
-        self._ukernel(self.gust_at(d.time), *views, rebuild, self.state, self._sums)
+        # the step of the exact gust update, read live (linearize changes it); unused and
+        # not read (0.3 µs) without exact terms
+        dt = self.wm.model.opt.timestep if self._has_exact else 0.0
+        self._ukernel(self.gust_at(d.time), *views, dt, rebuild, self.state, self._sums)
         if self._moving_root:
             mujoco.mj_applyFT(
                 self.wm.model,
@@ -180,6 +203,14 @@ class UnsteadyAeroCallback(AeroCallback):
     def __call__(self, m: mujoco.MjModel, d: mujoco.MjData) -> None:
         if m._address == self._address:
             self.act_dyn(d)
+
+    def exact_act_rows(self) -> np.ndarray:
+        """Indices in ``act`` of the gust states integrated exactly (:data:`EXACT_GUST_RATE`):
+        their discrete map is a zero-order hold, not an Euler step (``linearize`` inverts
+        it so)."""
+        n = len(self.bodies)
+        terms = self.strips.n_lag + np.flatnonzero(self.exact_gust)
+        return (self.act_adr + (terms[:, None] * n + np.arange(n)[None, :]).ravel()).astype(int)
 
     def lag_state_labels(self) -> list[str]:
         """Names of the activations, in order: ``x_w1[k]`` ... ``x_g2[k]`` (k = strip)."""

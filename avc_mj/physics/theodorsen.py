@@ -29,6 +29,30 @@ JONES_WAGNER: tuple[tuple[float, float], ...] = ((0.165, 0.0455), (0.335, 0.3))
 #: entry into the gust).
 KUSSNER: tuple[tuple[float, float], ...] = ((0.5, 0.13), (0.5, 1.0))
 
+#: Five-term minimax approximation of Küssner's function, pairs (B_j, gamma_j) with
+#: sum B = 1: the amplitudes minimising the largest error against :func:`kussner_exact`
+#: (linear programme) for rates found by Nelder-Mead on log gamma with gamma <= 200, on
+#: s in [1e-4, 2000] semichords; tools/fit_kussner.py reproduces it (fit 0.00522, then
+#: rounded to 4 decimals with the largest B closing sum B = 1). Largest error of these
+#: rounded constants 0.00526 (on 998 points from s = 1e-4 to 2000; the two-term
+#: :data:`KUSSNER` is up to 0.094 off). The exact psi rises like ~0.45 sqrt(s) at the
+#: leading edge's entry, so the fit needs one fast "penetration" term (gamma = 200):
+#: MuJoCo integrates such terms exactly for a gust held over the step
+#: (:data:`avc_mj.mj.unsteady_callback.EXACT_GUST_RATE`).
+KUSSNER_MINIMAX5: tuple[tuple[float, float], ...] = (
+    (0.0375, 0.0130),
+    (0.3057, 0.1002),
+    (0.4529, 0.5057),
+    (0.1585, 5.3929),
+    (0.0454, 200.0),
+)
+
+#: The Küssner approximations ``[aero] kussner`` names (:data:`avc_mj.config.aero.KUSSNER_CHOICES`).
+KUSSNER_APPROXIMATIONS: dict[str, tuple[tuple[float, float], ...]] = {
+    "sears_sparks": KUSSNER,
+    "minimax5": KUSSNER_MINIMAX5,
+}
+
 
 def _k_array(k: ArrayLike) -> NDArray[np.float64]:
     arr = np.asarray(k, dtype=float)

@@ -30,7 +30,7 @@ from numpy.typing import ArrayLike, NDArray
 from avc_mj.config.aero import AeroParams
 from avc_mj.core.errors import ArgumentError
 from avc_mj.physics.aero import StripLoadEvaluator, StripLoads
-from avc_mj.physics.theodorsen import JONES_WAGNER, KUSSNER
+from avc_mj.physics.theodorsen import JONES_WAGNER, KUSSNER, KUSSNER_APPROXIMATIONS
 
 FloatArray = NDArray[np.float64]
 
@@ -70,8 +70,8 @@ class UnsteadyStripModel:
     chord_m, elastic_axis_chord, aileron_mask, n_strips
         As :class:`~avc_mj.physics.aero.StripLoadEvaluator`.
     wagner, kussner : tuple of (amplitude, rate) pairs
-        Exponential approximations (default R.T. Jones and Sears & Sparks, see
-        :mod:`avc_mj.physics.theodorsen`).
+        Exponential approximations (default R.T. Jones, and the Küssner approximation
+        ``params.kussner`` names: :data:`avc_mj.physics.theodorsen.KUSSNER_APPROXIMATIONS`).
 
     Attributes (arrays (n,) unless said)
     ------------------------------------
@@ -92,8 +92,10 @@ class UnsteadyStripModel:
         aileron_mask: ArrayLike | None = None,
         n_strips: int | None = None,
         wagner: tuple[tuple[float, float], ...] = JONES_WAGNER,
-        kussner: tuple[tuple[float, float], ...] = KUSSNER,
+        kussner: tuple[tuple[float, float], ...] | None = None,
     ) -> None:
+        if kussner is None:
+            kussner = KUSSNER_APPROXIMATIONS[params.kussner]
         for name, terms in (("wagner", wagner), ("kussner", kussner)):
             arr = np.asarray(terms, dtype=float)
             if arr.ndim != 2 or arr.shape[1] != 2 or np.any(arr[:, 1] <= 0.0):
