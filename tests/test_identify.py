@@ -20,6 +20,7 @@ import scipy.signal
 from conftest import WINGS
 
 from avc_mj.analysis import identify as idt
+from avc_mj.analysis import identify_io as idio
 from avc_mj.analysis.feedback_structure import feedback_structure, structure_from_record
 from avc_mj.analysis.metrics import HankelRealization
 from avc_mj.cli import identify as cli_identify
@@ -380,16 +381,103 @@ def test_uav_dryden_torsion_against_both_models(uav_run):
 
 @pytest.mark.xfail(
     strict=True,
-    reason="issue 15 shortfall: at 25 m/s (unsteady) the UAV's first bending mode is "
+    reason="output-only limit: at 25 m/s (unsteady) the UAV's first bending mode is "
     "aerodynamically damped to zeta = 0.78 (11.1 rad/s); 60 s of output-only turbulence "
-    "data do not give a stable estimate of it "
-    "(docs/identification.md, 'What falls short')",
+    "data do not give a stable estimate of it. With the gust measured (identify --input "
+    "gust_w_m_s, OKID/ERA) it is identified: test_uav_dryden_bending_and_torsion_with_"
+    "measured_gust (docs/identification.md, 'What falls short')",
 )
 def test_uav_dryden_first_bending_from_output_only_record(uav_run):
     row = idt.first_of_kind(_identify(uav_run, "open_loop")["modes"], "bending")
     assert row is not None and row["model_omega_rad_s"] is not None
     ref = row["model_omega_rad_s"]
     assert abs(row["omega_rad_s"] - ref) / ref < 0.03 and row["damping_ratio"] > 0.5
+
+
+def _mujoco_pole(omega: float) -> complex:
+    """MuJoCo's own linearisation of the test wing (8 segments, 25 m/s): the pole nearest
+    in omega."""
+    from avc_mj.analysis.stability import mujoco_eigs
+    from avc_mj.config.wing import load_wing
+
+    wing = load_wing(WINGS / "thesis_uav_wing.toml")
+    lam = mujoco_eigs(wing, wing.aero.speed_m_s, segments=8)
+    lam = lam[lam.imag > 0.0]
+    return complex(lam[np.argmin(np.abs(np.abs(lam) - omega))])
+
+
+def _check_with_gust(result: dict, label: str) -> list[tuple[str, float, float]]:
+    """Print first bending / torsion against both models; return the relative differences
+    (model omega, model zeta, MuJoCo omega, MuJoCo zeta) per kind."""
+    out = []
+    for kind in ("bending", "torsion"):
+        row = _first(result, kind)
+        mj = _mujoco_pole(row["omega_rad_s"])
+        w_mj, z_mj = abs(mj), -mj.real / abs(mj)
+        d_w, d_z = (row["omega_rad_s"] - w_mj) / w_mj, (row["damping_ratio"] - z_mj) / z_mj
+        print(
+            f"{label} {kind}: omega {row['omega_rad_s']:.3f} zeta {row['damping_ratio']:.4f}; "
+            f"model {row['model_omega_rad_s']:.3f}/{row['model_damping_ratio']:.4f} "
+            f"({100 * row['omega_rel_diff']:+.2f} %, {100 * row['damping_rel_diff']:+.1f} %); "
+            f"MuJoCo linearisation {w_mj:.3f}/{z_mj:.4f} ({100 * d_w:+.2f} %, {100 * d_z:+.1f} %)"
+        )
+        out.append((kind, row["omega_rel_diff"], row["damping_rel_diff"], d_w, d_z))
+    return out
+
+
+def test_identify_with_input_closed_form_two_modes():
+    """OKID/ERA on a known 2-mode system (5 rad/s zeta 0.8, 20 rad/s zeta 0.05; exact ZOH)
+    driven by low-passed noise (first order, corner 0.5 rad/s: like a Dryden gust, 1/omega^2
+    above it). Deterministic data: the poles come back to 1e-4 (omega) and 1e-3 (zeta)."""
+    dt = 0.01
+    omega, zeta = np.array([5.0, 20.0]), np.array([0.8, 0.05])
+    a = np.block([[np.zeros((2, 2)), np.eye(2)], [-np.diag(omega**2), -np.diag(2 * zeta * omega)]])
+    b = np.array([[0.0], [0.0], [1.0], [0.7]])
+    c = np.array([[1.0, 0.4, 0.0, 0.0], [-0.3, 1.0, 0.0, 0.0]])
+    sys_d = scipy.signal.cont2discrete((a, b, c, np.zeros((2, 1))), dt, "zoh")
+    rng = np.random.default_rng(SEED)
+    n = 20_000
+    corner = 0.5
+    u = scipy.signal.lfilter(
+        [1.0 - math.exp(-corner * dt)], [1.0, -math.exp(-corner * dt)], rng.standard_normal(n)
+    )
+    _, y, _ = scipy.signal.dlsim((*sys_d[:4], dt), u[:, None])
+    ident = idio.identify_with_input(np.arange(n) * dt, y, u, input_name="gust")
+    assert ident.method == "okid" and ident.input == "gust"
+    found = sorted((m.omega_rad_s, m.damping_ratio) for m in ident.modes)
+    print("OKID on the closed-form system:", found)
+    assert len(found) == 2
+    for (w, z), (w_id, z_id) in zip(zip(omega, zeta, strict=True), found, strict=True):
+        assert abs(w_id - w) / w < 1e-4 and abs(z_id - z) / z < 1e-3
+
+
+def test_uav_dryden_bending_and_torsion_with_measured_gust(uav_run):
+    """OKID/ERA with the recorded gust as the measured input (a gust probe), MuJoCo record,
+    open loop: first bending (zeta 0.78) and first torsion within the issue's 3 % / 25 % of
+    the run's 4 + 8 design model and of MuJoCo's own linearisation (8 segments)."""
+    summary, arrays = cli_identify.load_run(uav_run)
+    result, _ = cli_identify.identify_run_variant(summary, arrays, "open_loop", "gust_w_m_s")
+    assert result["method"] == "okid" and result["input"] == "gust_w_m_s"
+    for kind, d_w, d_z, d_w_mj, d_z_mj in _check_with_gust(result, "UAV, gust measured"):
+        assert abs(d_w) < 0.03 and abs(d_z) < 0.25, kind
+        assert abs(d_w_mj) < 0.03 and abs(d_z_mj) < 0.25, kind
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="shortfall: with 40 dB white noise on the outputs and the gust, the once-"
+    "differenced 0.005 s outputs are noise-dominated (the ARX fit leaves ~70 % of their "
+    "variance), and OKID/ERA no longer finds the zeta 0.78 bending mode "
+    "(docs/identification.md, 'What falls short')",
+)
+def test_uav_dryden_with_measured_gust_at_40_db(uav_run):
+    summary, arrays = cli_identify.load_run(uav_run)
+    signals = idt.DEFAULT_NOISY_SIGNALS + ("gust_w_m_s",)
+    noisy = idt.add_measurement_noise(arrays, 40.0, SEED, signals)
+    result, _ = cli_identify.identify_run_variant(summary, noisy, "open_loop", "gust_w_m_s")
+    for _, d_w, d_z, d_w_mj, d_z_mj in _check_with_gust(result, "UAV 40 dB, gust measured"):
+        assert abs(d_w) < 0.03 and abs(d_z) < 0.25
+        assert abs(d_w_mj) < 0.03 and abs(d_z_mj) < 0.25
 
 
 def test_uav_modal_record_ssi_within_issue_bounds():
@@ -471,6 +559,12 @@ def test_cli_json_and_plots(beam_run, uav_run, tmp_path, capsys):
     assert _cli(["identify", str(uav_run), "--plot", str(uav_png)]) == 0
     text = capsys.readouterr().out
     assert "SSI" in text and "structure" not in text  # open loop: no structure test
+    io_png = tmp_path / "uav_io.png"
+    argv = ["identify", str(uav_run), "--variant", "open_loop", "--input", "gust_w_m_s"]
+    assert _cli([*argv, "--json", "--plot", str(io_png)]) == 0
+    io = json.loads(capsys.readouterr().out)
+    assert io["method"] == "okid" and io["input"] == "gust_w_m_s" and io["order"] >= 2
+    assert io_png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     for path in (png, uav_png):
         data = path.read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 20_000
@@ -485,3 +579,7 @@ def test_cli_bad_arguments(beam_run, tmp_path):
         _cli(["identify", str(tmp_path)])
     with pytest.raises(ArgumentError, match="--variant"):
         _cli(["identify", str(beam_run), "--variant", "nope"])
+    with pytest.raises(ArgumentError, match="--input"):
+        _cli(["identify", str(beam_run), "--variant", "free", "--input", "nope"])
+    with pytest.raises(ArgumentError, match="observer_order"):
+        idio.identify_with_input(np.arange(100.0), np.ones(100), np.ones(100), observer_order=0)

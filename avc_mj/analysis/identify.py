@@ -301,7 +301,8 @@ class Identification:
     Attributes
     ----------
     method : str
-        ``"era"`` (free decay) or ``"ssi"`` (covariance-driven, output only).
+        ``"era"`` (free decay), ``"ssi"`` (covariance-driven, output only) or ``"okid"``
+        (measured input, :mod:`avc_mj.analysis.identify_io`).
     channels : list of str
         Channel names (columns of the data).
     dt_s : float
@@ -322,6 +323,9 @@ class Identification:
     modes : list of Pole
         The clusters of stable poles (:func:`cluster_modes`) below
         :data:`PASSBAND_FRACTION` of Nyquist, lowest first.
+    input : str or None
+        The measured input channel (:func:`avc_mj.analysis.identify_io.identify_with_input`),
+        None for ERA and SSI.
     """
 
     method: str
@@ -334,6 +338,7 @@ class Identification:
     channel_scale: FloatArray
     diagram: dict[int, list[Pole]] = field(default_factory=dict)
     modes: list[Pole] = field(default_factory=list)
+    input: str | None = None
 
     @property
     def nyquist_rad_s(self) -> float:

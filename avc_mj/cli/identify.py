@@ -3,8 +3,9 @@
 Reads ``RUN_DIR/summary.json`` and ``RUN_DIR/timeseries.npz`` (written by ``avc-mj run``),
 identifies every variant (or ``--variant NAME``) with
 :func:`avc_mj.analysis.identify.identify_variant` (ERA on a free decay, covariance SSI on
-turbulence), matches the modes to the variant's linear eigenvalues in the summary and, for a
-closed-loop variant, runs the feedback-structure test of
+turbulence) or, with ``--input SIGNAL`` (a measured gust), with OKID/ERA
+(:mod:`avc_mj.analysis.identify_io`), matches the modes to the variant's linear eigenvalues
+in the summary and, for a closed-loop variant, runs the feedback-structure test of
 :mod:`avc_mj.analysis.feedback_structure`. ``--snr-db`` adds seeded noise to the recorded
 measurements first. docs/identification.md describes the methods and the output.
 """
@@ -22,6 +23,7 @@ import numpy as np
 
 from avc_mj.analysis import identify as idt
 from avc_mj.analysis.feedback_structure import structure_from_record
+from avc_mj.analysis.identify_io import identify_variant_with_input
 from avc_mj.core.errors import ArgumentError, AvcMjError
 from avc_mj.core.files import to_jsonable
 
@@ -51,6 +53,13 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help="add white noise to the recorded measurements at this SNR [dB] first",
     )
     p.add_argument("--seed", type=int, default=0, help="seed of the measurement noise")
+    p.add_argument(
+        "--input",
+        metavar="SIGNAL",
+        default=None,
+        help="identify with this recorded signal as a measured input (OKID/ERA), e.g. "
+        "gust_w_m_s (a gust probe); with --snr-db it gets noise too",
+    )
     p.set_defaults(func=run_identify)
 
 
@@ -84,11 +93,18 @@ def twist_length_m(summary: dict[str, Any], variant: str) -> float | None:
 
 
 def identify_run_variant(
-    summary: dict[str, Any], arrays: dict[str, np.ndarray], variant: str
+    summary: dict[str, Any],
+    arrays: dict[str, np.ndarray],
+    variant: str,
+    input_channel: str | None = None,
 ) -> tuple[dict[str, Any], idt.Identification]:
-    """The ``--json`` object of one variant and its identification."""
+    """The ``--json`` object of one variant and its identification (with ``input_channel``:
+    :func:`avc_mj.analysis.identify_io.identify_variant_with_input`)."""
     entry = summary.get("variants", {}).get(variant, {})
-    ident = idt.identify_variant(arrays, variant)
+    if input_channel is None:
+        ident = idt.identify_variant(arrays, variant)
+    else:
+        ident = identify_variant_with_input(arrays, variant, input_channel)
     closed = entry.get("controller") not in (None, "none")
     lin = entry.get("linear_eigenvalues") or {}
     # a closed loop is compared only with closed-loop eigenvalues (rate feedback has none);
@@ -109,6 +125,7 @@ def identify_run_variant(
         "dt_s": ident.dt_s,
         "t_start_s": ident.t_start_s,
         "channels": ident.channels,
+        "input": ident.input,
         "model": model if eigs is not None else None,
         "modes": idt.modes_table(ident, eigs, twist_length_m(summary, variant)),
     }
@@ -127,7 +144,8 @@ def format_variant(result: dict[str, Any]) -> str:
     head = (
         f"variant {result['variant']}: {result['method'].upper()} from t = "
         f"{result['t_start_s']:.6g} s (dt {result['dt_s']:.3g} s, {len(result['channels'])} "
-        f"channels), order {result['order']} from the Hankel singular values "
+        f"channels{'' if result.get('input') is None else ', input ' + result['input']}), "
+        f"order {result['order']} from the Hankel singular values "
         f"(diagram to {result['max_order']}), linear model: "
         f"{result['model'] or 'none in the summary'}"
     )
@@ -156,14 +174,17 @@ def run_identify(args: argparse.Namespace) -> int:
     """The ``identify`` subcommand; returns the exit code."""
     summary, arrays = load_run(args.run_dir)
     if args.snr_db is not None:
-        arrays = idt.add_measurement_noise(arrays, args.snr_db, args.seed)
+        # a measured input is a measurement too: the gust probe is noisy like the sensors
+        extra = () if args.input is None else (args.input,)
+        signals = idt.DEFAULT_NOISY_SIGNALS + extra
+        arrays = idt.add_measurement_noise(arrays, args.snr_db, args.seed, signals)
     recorded = [k[: -len("/t_s")] for k in arrays if k.endswith("/t_s")]
     variants = [args.variant] if args.variant else recorded
     results = []
     for name in variants:
         if name not in recorded:
             raise ArgumentError("--variant", name, f"one of {recorded}")
-        result, ident = identify_run_variant(summary, arrays, name)
+        result, ident = identify_run_variant(summary, arrays, name, args.input)
         results.append(result)
         if args.plot:
             from avc_mj.results.identify_plot import plot_stabilization
