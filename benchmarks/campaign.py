@@ -51,17 +51,19 @@ def main() -> None:
         rows = list(run_tasks(evaluate, tasks, workers=workers))
         wall = time.perf_counter() - t0
     per_case = [r["run_time_s"] for r in rows]
-    mj_rate = len(rows) / wall
+    mj_rate = len(rows) / wall if rows else float("nan")
     out = {
         "campaign": c.name,
         "cases": len(keyed),
         "linear_cases_per_s": lin["cases_per_s"],
         "linear_wall_s": lin["wall_s"],
+        "linear_reduced_order": lin.get("reduced_order"),
+        "linear_threads": lin.get("threads"),
         "mujoco_cases": len(rows),
         "mujoco_workers": workers,
         "aero_callback": default_backend(),
         "mujoco_cases_per_s": mj_rate,
-        "mujoco_case_s_mean": sum(per_case) / len(per_case),
+        "mujoco_case_s_mean": sum(per_case) / len(per_case) if rows else float("nan"),
         "mujoco_timestep_s": rows[0]["metrics"].get("timestep_s") if rows else None,
         "mujoco_campaign_estimate_s": len(keyed) / mj_rate,
     }
@@ -69,7 +71,13 @@ def main() -> None:
         print(json.dumps(out))
         return
     print(f"campaign {c.name}: {len(keyed)} cases")
-    print(f"  linear screen : {lin['cases_per_s']:9.1f} cases/s ({lin['wall_s']:.2f} s for all)")
+    print(
+        f"  linear screen : {lin['cases_per_s']:9.1f} cases/s ({lin['wall_s']:.2f} s for all; "
+        f"{lin.get('reduced_order')} states after balanced truncation, "
+        f"{lin.get('threads')} thread(s))"
+    )
+    if not rows:
+        return
     print(
         f"  MuJoCo        : {mj_rate:9.3f} cases/s on {workers} process(es), "
         f"{out['aero_callback']} aero callback "

@@ -77,13 +77,24 @@ def drag_torsion_stiffness(model: ModalModel, params: AeroParams) -> np.ndarray:
     s, w = model.quad.s_m, model.quad.weight_m
     props = model.section_arrays(s)
     drag = strip_loads_steady(params, props["chord_m"], props["elastic_axis_chord"]).drag_n_per_m
-    arm = model.quadrature_arm()  # (σ − s)+ at station rows s, columns σ
-    m_z = arm @ (w * drag)
+    m_z = moment_outboard(s, w * drag)
     nb = model.nb
     k = np.zeros((model.n, model.n))
     k[:nb, nb:] = -(model.bending_shapes(s, 2) * (w * m_z)) @ model.torsion_shapes(s).T
     k[nb:, :nb] = k[:nb, nb:].T
     return k
+
+
+def moment_outboard(s_m: np.ndarray, force_n: np.ndarray) -> np.ndarray:
+    """M(s_i) = Σ_{s_j >= s_i} f_j (s_j − s_i): the moment about each station of the point
+    forces ``force_n`` at the stations outboard of it, by reverse cumulative sums (O(n))."""
+    order = np.argsort(s_m, kind="stable")
+    ss, ff = s_m[order], force_n[order]
+    total = np.cumsum(ff[::-1])[::-1]
+    first = np.cumsum((ff * ss)[::-1])[::-1]
+    out = np.empty_like(ss)
+    out[order] = first - ss * total
+    return out
 
 
 def _edges_of(s: np.ndarray) -> np.ndarray:

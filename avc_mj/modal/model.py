@@ -124,11 +124,6 @@ class ModalModel:
             cache[key] = value
         return cache[key]
 
-    def quadrature_arm(self) -> np.ndarray:
-        """(nq, nq) lever arms (σ − s)+ between the quadrature stations (rows s, columns σ)."""
-        s = self.quad.s_m
-        return self._at_quadrature(("arm",), s, lambda: np.clip(s[None, :] - s[:, None], 0.0, None))
-
     def bending_shapes(self, s_m: np.ndarray, derivative: int = 0) -> np.ndarray:
         """(nb, len(s)) values of φ_i^(derivative)."""
         sign = self.wing.model.bending_sign
