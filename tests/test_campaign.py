@@ -286,3 +286,24 @@ def test_linear_screen_within_two_percent_of_mujoco(tmp_path):
     )
     assert summary["done"] == 2 and cmp["cases"] == 2
     assert cmp["max_rel_difference"] <= 0.02
+    validity = env["linear_validity"]
+    print(f"tip deflection {100 * validity['tip_deflection_fraction']:.2f} % of the span")
+    assert validity["within"] and summary["linear_in_range"]
+
+
+def test_linear_validity_flags_a_screen_beyond_its_range(tmp_path):
+    """The screen's largest tip deflection against ``[linear] max_tip_deflection_fraction``
+    (16 m half-span): 1.0 m is within 7 %, 2.45 m (the U_ref 0.25 campaign's) is not."""
+    from avc_mj.runs.campaign import linear_validity
+
+    c = load_campaign(_write(tmp_path, CRITICAL))
+    span = c.scenario.wing_for(c.scenario.variants[0]).span_m
+    assert span == pytest.approx(16.0)
+    for tip, within in ((1.0, True), (2.45, False), (-2.45, False)):
+        env = {"tip_w_m": {"max": max(tip, 0.0), "min": min(tip, 0.0), "max_case": "a",
+                           "min_case": "b"}}  # fmt: skip
+        v = linear_validity(c, env)
+        assert v["within"] is within and v["tip_deflection_fraction"] == pytest.approx(
+            abs(tip) / span
+        )
+        assert v["case"] == ("a" if tip > 0 else "b")

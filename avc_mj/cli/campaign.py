@@ -33,6 +33,16 @@ def cmd_campaign(args: argparse.Namespace) -> int:
         progress_stream=None if args.quiet else sys.stderr,
         plots=not args.no_plots,
     )
+    if summary.get("linear_in_range") is False:
+        v = json.loads((out / "envelope.json").read_text(encoding="utf-8"))["linear_validity"]
+        print(
+            f"warning: the linear screen's tip deflection reaches "
+            f"{100 * v['tip_deflection_fraction']:.1f} % of the span (case {v['case']}), "
+            f"beyond its range of {100 * v['limit']:.0f} % ([linear] "
+            "max_tip_deflection_fraction): there the geometrically exact MuJoCo envelope, "
+            "not the screen's, is the one to use",
+            file=sys.stderr,
+        )
     if args.json:
         keys = ("cases", "done", "failed", "wall_s", "cases_per_s")
         print(json.dumps({k: summary[k] for k in keys} | {"details": summary}))

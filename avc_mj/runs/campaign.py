@@ -113,6 +113,17 @@ class Axis:
         return [float(x) for x in rng.uniform(self.lo, self.hi, n)]
 
 
+#: Default ``[linear] max_tip_deflection_fraction``: the linear screen is flagged out of its
+#: range when its largest tip deflection exceeds this fraction of the half-span. On the
+#: thesis UAV wing the screen parts from the geometrically exact MuJoCo chain by 1.8 % on
+#: the root torque at 6 % of the span and 5.4 % at 15 % (docs/campaigns.md).
+MAX_TIP_DEFLECTION_FRACTION = 0.07
+
+#: Default ``[linear] reduction_rtol``: Hankel singular values kept above this fraction of
+#: the largest (docs/campaigns.md, "The linear screen"); 0 in the file turns it off.
+REDUCTION_RTOL = 1e-6
+
+
 @dataclass(frozen=True)
 class LinearSettings:
     """The fast linear screen: modal model size and the MuJoCo re-run of critical cases."""
@@ -122,11 +133,7 @@ class LinearSettings:
     rerun_critical: bool = True
     tolerance: float = 0.02
     reduction_rtol: float | None = None  # None: no balanced truncation
-
-
-#: Default ``[linear] reduction_rtol``: Hankel singular values kept above this fraction of
-#: the largest (docs/campaigns.md, "The linear screen"); 0 in the file turns it off.
-REDUCTION_RTOL = 1e-6
+    max_tip_deflection_fraction: float = MAX_TIP_DEFLECTION_FRACTION
 
 
 @dataclass(frozen=True)
@@ -235,7 +242,11 @@ def load_campaign(path: str | Path) -> Campaign:
         rerun_critical=lt.get_bool("rerun_critical", True),
         tolerance=lt.get_float("tolerance", 0.02, min=0.0, min_exclusive=True, max=1.0),
         reduction_rtol=lt.get_float("reduction_rtol", REDUCTION_RTOL, min=0.0, max=0.1) or None,
-    )
+        max_tip_deflection_fraction=lt.get_float(
+            "max_tip_deflection_fraction", MAX_TIP_DEFLECTION_FRACTION, min=0.0,
+            min_exclusive=True, max=1.0,
+        ),
+    )  # fmt: skip
     lt.finish()
     top.finish()
     return Campaign(
@@ -580,6 +591,23 @@ def linear_screen(
     return out, timing
 
 
+def linear_validity(campaign: Campaign, lin_env: dict[str, dict[str, Any]]) -> dict[str, Any]:
+    """Whether the linear screen stayed in its range: its largest |tip deflection| as a
+    fraction of the half-span against ``[linear] max_tip_deflection_fraction``."""
+    sc = campaign.scenario
+    span = float(sc.wing_for(sc.variants[0]).span_m)
+    tip = lin_env.get("tip_w_m", {})
+    peak = max(abs(float(tip.get("max", 0.0))), abs(float(tip.get("min", 0.0))))
+    limit = campaign.linear.max_tip_deflection_fraction
+    return {
+        "tip_deflection_fraction": peak / span,
+        "limit": limit,
+        "within": bool(peak / span <= limit),
+        "case": tip.get("max_case") if abs(tip.get("max", 0.0)) >= abs(tip.get("min", 0.0))
+        else tip.get("min_case"),
+    }  # fmt: skip
+
+
 # -- running a campaign ------------------------------------------------------------------
 
 
@@ -663,6 +691,7 @@ def run_campaign(
         db.record_linear(lin.items())
         rows = db.rows()
         lin_env = envelope(rows, "linear")
+        validity = linear_validity(campaign, lin_env)
         critical = critical_cases(lin_env)
         wanted = critical if linear_only else [h for h, _ in keyed]
         todo = db.pending(wanted)
@@ -691,6 +720,7 @@ def run_campaign(
         "critical_cases": critical,
         "linear_vs_mujoco": comparison,
         "linear_timing": lin_timing,
+        "linear_validity": validity,
     }
     write_text_atomic(out / "envelope.json", json.dumps(report, indent=2, default=str))
     write_text_atomic(
@@ -719,6 +749,7 @@ def run_campaign(
         "linear_cases_per_s": lin_timing["cases_per_s"],
         "linear_vs_mujoco_max_rel": comparison["max_rel_difference"],
         "linear_vs_mujoco_within": comparison["within"],
+        "linear_in_range": validity["within"],
         "engine": engine,
         "out": str(out),
     }
