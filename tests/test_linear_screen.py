@@ -17,7 +17,7 @@ from avc_mj.modal.linear_campaign import (
     batch_envelope,
     design_projection,
     linear_condition,
-    sensor_residual,
+    output_residual,
 )
 from avc_mj.modal.model import ModalModel
 from avc_mj.runs.campaign import REDUCTION_RTOL, _screen_law
@@ -64,7 +64,7 @@ def test_sensor_residual_is_the_left_out_compliance():
     sc = load_scenario(scenarios_dir() / "uav_gust_1cos.toml")
     wing = sc.wing_for(sc.variants[0])
     m4 = ModalModel(wing, 4, 4)
-    r = sensor_residual(m4)
+    r = output_residual(m4)[4:]  # the sensor rows
     full = m4.sensor_rows @ np.linalg.solve(m4.K, m4.Eu) + r
     fine = ModalModel(wing, 24, 24)
     assert np.allclose(full, fine.sensor_rows @ np.linalg.solve(fine.K, fine.Eu), rtol=1e-10)
@@ -74,12 +74,12 @@ def test_sensor_residual_is_the_left_out_compliance():
 # ---- sampling between control instants, several conditions at once, threads ---------------
 
 
-def _screen_conditions(dt_s, offsets=(0.0,)):
-    """The shipped campaign's base wing at two speeds, open loop and Kalman LQR + piezo
-    damping (8 + 8 modes), as linear conditions stepping at ``dt_s``."""
+def _screen_models():
+    """The shipped campaign's base wing at two speeds, Kalman LQR + piezo damping and open
+    loop (8 + 8 modes): [(screen state space, F, estimator), ...], v_max, period."""
     sc = load_scenario(scenarios_dir() / "uav_gust_1cos.toml")
     var = next(v for v in sc.variants if v.name == "lqr+piezo_damping")
-    conds = []
+    models = []
     for speed in (23.0, 27.0):
         wing = sc.wing_for(var)
         wing = dataclasses.replace(wing, aero=dataclasses.replace(wing.aero, speed_m_s=speed))
@@ -91,20 +91,29 @@ def _screen_conditions(dt_s, offsets=(0.0,)):
         P = design_projection(model, design.nb, design.nt)
         Z = np.zeros_like(P)
         F, est = _screen_law(ctrl, plant, np.block([[P, Z], [Z, P]]), screen)
-        period = var.controller.period_s
-        conds.append(
-            linear_condition(
-                screen,
-                dt_s,
-                feedback=F,
-                v_max_v=model.v_max_v,
-                control_period_s=period,
-                estimator=est,
-                output_offsets_s=offsets,
-            )  # fmt: skip
-        )
-        conds.append(linear_condition(screen, dt_s, output_offsets_s=offsets))
-    return sc, conds, var.controller.period_s
+        models += [(screen, F, est), (screen, None, None)]
+    return sc, models, model.v_max_v, var.controller.period_s
+
+
+def _conditions(models, v_max, period, dt_s, offsets=(0.0,)):
+    return [
+        linear_condition(
+            ss,
+            dt_s,
+            feedback=F,
+            v_max_v=v_max,
+            control_period_s=period if F is not None else None,
+            estimator=est,
+            output_offsets_s=offsets,
+        )  # fmt: skip
+        for ss, F, est in models
+    ]
+
+
+def _screen_conditions(dt_s, offsets=(0.0,)):
+    """:func:`_screen_models` as linear conditions stepping at ``dt_s``."""
+    sc, models, v_max, period = _screen_models()
+    return sc, _conditions(models, v_max, period, dt_s, offsets), period
 
 
 def _gusts(sc, dt_s, n_steps, amplitudes):
@@ -181,40 +190,14 @@ def test_balanced_truncation_error_bound_and_the_reduced_screen():
         assert err <= bound * (1.0 + 1e-9)
     assert bal.order_for(1e-12) == n  # nothing is discarded at round-off level
     # the screen: reduced vs full, OL and Kalman CL, clip included
-    sc, conds, period = _screen_conditions(0.005)
+    sc, models, v_max, period = _screen_models()
+    conds = _conditions(models, v_max, period, period)
     n_steps = int(round(3.0 / period))
     gusts = [_gusts(sc, period, n_steps, [1.0, 30.0]) for _ in conds]
     full = batch_envelope(conds, gusts)
-    # rebuild the same conditions from reduced models
-    models = []
-    sc2 = load_scenario(scenarios_dir() / "uav_gust_1cos.toml")
-    var = next(v for v in sc2.variants if v.name == "lqr+piezo_damping")
-    for speed in (23.0, 27.0):
-        wing = sc2.wing_for(var)
-        wing = dataclasses.replace(wing, aero=dataclasses.replace(wing.aero, speed_m_s=speed))
-        design = ModalModel(wing, sc2.design_bending_modes, sc2.design_torsion_modes)
-        plant = aeroelastic_state_space(design, wing.aero, sc2.spanwise)
-        ctrl = make_controller(var.controller, design, plant, file="t", field="v")
-        model = ModalModel(wing, 8, 8)
-        screen = aeroelastic_root_state_space(model, wing.aero, sc2.spanwise)
-        P = design_projection(model, design.nb, design.nt)
-        Z = np.zeros_like(P)
-        F, est = _screen_law(ctrl, plant, np.block([[P, Z], [Z, P]]), screen)
-        models += [(screen, F, est), (screen, None, None)]
-    v_max = [ModalModel(sc2.wing_for(var), 8, 8).v_max_v] * len(models)
     reduced, order = reduce_screen_models(models, REDUCTION_RTOL)
     assert order is not None and order < models[0][0].nstates
-    red = [
-        linear_condition(
-            ss,
-            period,
-            feedback=F,
-            v_max_v=v_max[0],
-            control_period_s=period if F is not None else None,
-            estimator=est,
-        )  # fmt: skip
-        for ss, F, est in reduced
-    ]
+    red = _conditions(reduced, v_max, period, period)
     env_r = batch_envelope(red, gusts)
     worst = 0.0
     for ef, er in zip(full, env_r, strict=True):

@@ -316,21 +316,14 @@ def sensor_rows(ss: control.StateSpace) -> tuple[np.ndarray, np.ndarray]:
 RESIDUAL_MODES = 24
 
 
-def sensor_residual(model: ModalModel) -> np.ndarray:
-    """(np, np) static residual flexibility V → s of the modes ``model`` leaves out: the
-    converged structural compliance (:data:`RESIDUAL_MODES` modes) less ``model``'s. Added
-    to the screen's sensor feedthrough (the left-out modes respond quasi-statically within
-    a control period), it gives the Kalman loop the collocated gain MuJoCo's chain has."""
-    return output_residual(model)[4:]
-
-
 def output_residual(model: ModalModel) -> np.ndarray:
     """(4 + np, np) static residual flexibility of the modes ``model`` leaves out, from the
     patch voltages to :meth:`ModalModel.output_matrix`'s rows (tip w and twist, root moment
     and torque by mode displacement, sensors): the converged compliance
     (:data:`RESIDUAL_MODES` modes) less ``model``'s. The patches' moment jumps at their
-    ends, so their static response converges slowly in assumed modes."""
-    fine = ModalModel(model.wing, RESIDUAL_MODES, RESIDUAL_MODES)
+    ends, so their static response converges slowly in assumed modes. Zero for a model
+    with at least as many modes."""
+    fine = ModalModel(model.wing, max(RESIDUAL_MODES, model.nb), max(RESIDUAL_MODES, model.nt))
 
     def compliance(m: ModalModel) -> np.ndarray:
         return m.output_matrix() @ np.linalg.solve(m.K, m.Eu)
@@ -403,10 +396,12 @@ def sample_mask(
     t = np.arange(int(np.floor((n_steps - 1) * dt_s / sample_s + 1e-9)) + 1) * sample_s
     k = np.floor(t / dt_s + 1e-9).astype(int)
     tau = t - k * dt_s
+    found = np.zeros(t.size, dtype=bool)
     for j, o in enumerate(offsets_s):
         hit = np.abs(tau - o) <= 1e-9 * dt_s
         mask[k[hit], j] = True
-    if not np.all(mask.any(axis=1) | ~np.isin(np.arange(n_steps), k)):
+        found |= hit
+    if not found.all():
         raise ValueError(f"sample offsets {sorted(set(np.round(tau, 12)))} not all in {offsets_s}")
     return mask
 
