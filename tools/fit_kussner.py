@@ -25,30 +25,29 @@ MAX_RATE = 200.0
 START_RATES = (0.01, 0.1, 0.5, 5.0, 100.0)
 
 
-def fit_grid() -> np.ndarray:
-    """The fit's reduced times (semichords)."""
+def reduced_time_grid(counts: tuple[int, int, int]) -> np.ndarray:
+    """Reduced times (semichords) from 1e-4 to 2000: ``counts`` points log-spaced on
+    [1e-4, 1], uniform on [1, 20] and log-spaced on [20, 2000]."""
+    n_lo, n_mid, n_hi = counts
     return np.unique(
         np.concatenate(
             [
-                np.geomspace(1e-4, 1.0, 120),
-                np.linspace(1.0, 20.0, 150),
-                np.geomspace(20.0, 2e3, 120),
+                np.geomspace(1e-4, 1.0, n_lo),
+                np.linspace(1.0, 20.0, n_mid),
+                np.geomspace(20.0, 2e3, n_hi),
             ]
         )
     )
+
+
+def fit_grid() -> np.ndarray:
+    """The fit's reduced times (semichords)."""
+    return reduced_time_grid((120, 150, 120))
 
 
 def check_grid() -> np.ndarray:
     """A finer grid for the rounded constants (about three times the fit's density)."""
-    return np.unique(
-        np.concatenate(
-            [
-                np.geomspace(1e-4, 1.0, 300),
-                np.linspace(1.0, 20.0, 400),
-                np.geomspace(20.0, 2e3, 300),
-            ]
-        )
-    )
+    return reduced_time_grid((300, 400, 300))
 
 
 def best_amplitudes(rates: np.ndarray, s: np.ndarray, psi: np.ndarray) -> tuple[np.ndarray, float]:

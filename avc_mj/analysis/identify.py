@@ -622,8 +622,9 @@ def add_measurement_noise(
     ``std(x_c) * 10**(-snr_db / 20)``: the ratio of the channel's variance (its power about
     the mean) to the noise power is ``snr_db`` dB. The stream of each key is seeded by
     ``(seed, crc32(key))``, so a key's noise does not depend on which other keys are given.
-    Other arrays are passed through unchanged (the commanded voltages and the gust stay as
-    the controller and the scenario made them).
+    Other arrays are passed through unchanged (the commanded voltages, and the gust unless
+    it is listed, as ``identify --input gust_w_m_s`` does, stay as the controller and the
+    scenario made them).
 
     Parameters
     ----------
