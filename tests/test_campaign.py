@@ -97,6 +97,12 @@ def test_monte_carlo_is_seeded(tmp_path):
     assert all(30.0 <= p["gradient_ft"] <= 350.0 for p in a)
 
 
+def _metrics_by_hash(out: Path) -> dict[str, dict]:
+    """Each case's MuJoCo metrics in a campaign folder's database, by case hash."""
+    with CampaignDB(out / "campaign.sqlite") as db:
+        return {r["hash"]: r["metrics"] for r in db.rows()}
+
+
 @pytest.fixture(scope="module")
 def local_run(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("camp")
@@ -132,12 +138,8 @@ def test_dask_engine_identical(local_run):
     c, tmp, _ = local_run
     summary = run_campaign(c, tmp / "dask", engine="dask", workers=2, plots=False)
     assert summary["done"] == 6
-    with (
-        CampaignDB(tmp / "out" / "campaign.sqlite") as a,
-        CampaignDB(tmp / "dask" / "campaign.sqlite") as b,
-    ):
-        ra = {r["hash"]: r["metrics"] for r in a.rows()}
-        rb = {r["hash"]: r["metrics"] for r in b.rows()}
+    ra = _metrics_by_hash(tmp / "out")
+    rb = _metrics_by_hash(tmp / "dask")
     assert ra.keys() == rb.keys()
     for h in ra:  # bit for bit
         assert {k: v for k, v in ra[h].items()} == {k: v for k, v in rb[h].items()}
@@ -208,12 +210,8 @@ def test_native_callback_campaign_equals_the_python_callback(
     monkeypatch.setenv("AVC_MJ_AERO_CALLBACK", "python")
     summary = run_campaign(c, tmp_path / "py", workers=1, plots=False)
     assert summary["done"] == 6
-    with (
-        CampaignDB(tmp / "out" / "campaign.sqlite") as a,
-        CampaignDB(tmp_path / "py" / "campaign.sqlite") as b,
-    ):
-        native = {r["hash"]: r["metrics"] for r in a.rows()}
-        python = {r["hash"]: r["metrics"] for r in b.rows()}
+    native = _metrics_by_hash(tmp / "out")
+    python = _metrics_by_hash(tmp_path / "py")
     assert native.keys() == python.keys()
     peaks = [k for k in next(iter(native.values())) if k.endswith(("_max", "_min"))]
     assert "root_bending_nm_max" in peaks
